@@ -1,0 +1,3 @@
+from roadest_can.cli import main
+
+raise SystemExit(main())

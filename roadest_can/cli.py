@@ -1,0 +1,66 @@
+"""Command line: ``roadest-can <subcommand>``.
+
+Subcommands are discovered one module each in :mod:`roadest_can.commands` (as cantools does with
+its subparsers): a module defines ``add_subparser(subparsers)`` which registers its parser and sets
+``func`` to a callable taking the parsed arguments and returning an exit status.
+Logging is configured here and nowhere else.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import logging
+import pkgutil
+import sys
+
+from roadest_can import __version__, commands
+from roadest_can.errors import RoadestError
+
+log = logging.getLogger(__name__)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="roadest-can", description="Tire/road friction estimation on a CAN bus."
+    )
+    parser.add_argument("--version", action="version", version=f"roadest-can {__version__}")
+    parser.add_argument(
+        "-v", "--verbose", action="count", default=0, help="more log output (-vv for debug)"
+    )
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for info in sorted(pkgutil.iter_modules(commands.__path__), key=lambda m: m.name):
+        if info.name.startswith("_"):
+            continue
+        try:
+            module = importlib.import_module(f"{commands.__name__}.{info.name}")
+        except ImportError as exc:  # an optional extra is missing: keep the other commands
+            log.debug("command %s unavailable: %s", info.name, exc)
+            continue
+        module.add_subparser(subparsers)
+    return parser
+
+
+def configure_logging(verbosity: int) -> None:
+    level = logging.WARNING - 10 * min(verbosity, 2) if verbosity else logging.INFO
+    logging.basicConfig(
+        level=level,
+        format="%(asctime)s %(levelname)s %(name)s: %(message)s",
+        stream=sys.stderr,
+    )
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    configure_logging(args.verbose)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(args.func(args) or 0)
+    except RoadestError as exc:
+        print(f"roadest-can {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130

@@ -1,0 +1,44 @@
+"""The one exception tree of roadest-can.
+
+Every error the package raises on purpose derives from :class:`RoadestError`, so the
+command line can turn it into a one-line message and exit status 2.
+"""
+
+from __future__ import annotations
+
+
+class RoadestError(Exception):
+    """Base of every roadest-can error."""
+
+
+class ConfigError(RoadestError):
+    """A configuration file (YAML, DBC, signal map) is missing, malformed or invalid.
+
+    The message names the file, the item and the problem.
+    """
+
+    def __init__(self, source: object, item: str, problem: str) -> None:
+        self.source = str(source)
+        self.item = item
+        self.problem = problem
+        super().__init__(f"{self.source}: {item}: {problem}")
+
+
+class InvalidInputError(RoadestError, ValueError):
+    """A number handed to the estimator or plant is not acceptable (NaN, inf, dt < 0, ...)."""
+
+
+class FrameError(RoadestError):
+    """A CAN frame was rejected by the codec or the gate (carries the reason)."""
+
+    def __init__(self, reason: str, detail: str = "") -> None:
+        self.reason = reason
+        super().__init__(f"{reason}: {detail}" if detail else reason)
+
+
+class BusError(RoadestError):
+    """The CAN bus could not be opened or went away."""
+
+
+class VmError(RoadestError):
+    """The test virtual machine could not be prepared or booted."""
