@@ -1,0 +1,73 @@
+# roadest-can: the two set-up commands are `make demo` and `make test`.
+# Everything a fresh clone needs is installed from here (venv in .venv, Debian packages via apt).
+SHELL := /bin/bash
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+# Debian packages the tests use: can-utils (candump/canplayer/cangen/cansend as real peers),
+# qemu + busybox for the vcan VM, systemd for systemd-analyze (unit verification/security).
+APT_PACKAGES := can-utils qemu-system-x86 busybox-static systemd
+CONTAINER_APT_PACKAGES := podman debootstrap
+
+.PHONY: all venv deps sysdeps demo test test-unit test-vcan lint bench paper test-container clean
+
+all: test
+
+$(STAMP): pyproject.toml
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e '.[sim,test,bench]'
+	touch $@
+
+venv: $(STAMP)
+
+# Installs the Debian packages if a command is missing (root, or sudo when available).
+sysdeps:
+	@missing=""; \
+	command -v candump >/dev/null || missing="$$missing can-utils"; \
+	command -v qemu-system-x86_64 >/dev/null || missing="$$missing qemu-system-x86"; \
+	test -x /bin/busybox || missing="$$missing busybox-static"; \
+	command -v systemd-analyze >/dev/null || missing="$$missing systemd"; \
+	if [ -n "$$missing" ]; then \
+	  echo "installing Debian packages:$$missing"; \
+	  SUDO=""; [ "$$(id -u)" = 0 ] || SUDO=sudo; \
+	  $$SUDO apt-get update -qq && \
+	  DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq --no-install-recommends $$missing; \
+	fi
+
+deps: venv sysdeps
+
+demo: venv
+	$(VENV)/bin/roadest-can demo
+
+# Every test: unit, in-process bus, and the vcan tests (natively or inside the project's VM).
+test: deps
+	$(PY) -m pytest -q
+
+test-unit: venv
+	$(PY) -m pytest -q -m "not vcan"
+
+test-vcan: deps
+	$(PY) -m pytest -q -m vcan
+
+lint: venv
+	$(VENV)/bin/ruff check roadest_can tests benchmarks
+	$(VENV)/bin/mypy
+
+bench: venv
+	$(PY) benchmarks/run.py --out benchmarks/results.json
+
+paper: venv
+	$(VENV)/bin/roadest-can paper --out docs/results
+
+# The container image, built with podman from a locally debootstrapped base (no registry here).
+test-container: venv
+	@command -v podman >/dev/null && command -v debootstrap >/dev/null || { \
+	  SUDO=""; [ "$$(id -u)" = 0 ] || SUDO=sudo; \
+	  $$SUDO apt-get update -qq && \
+	  DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq --no-install-recommends $(CONTAINER_APT_PACKAGES); }
+	$(PY) -m pytest -q -m podman tests/deploy
+
+clean:
+	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache build *.egg-info
