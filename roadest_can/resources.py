@@ -22,7 +22,7 @@ def data_root() -> Path:
     candidates = [Path(env)] if env else []
     candidates += [_CHECKOUT, Path("/usr/share/roadest-can")]
     for root in candidates:
-        if (root / "configs").is_dir() and (root / "dbc").is_dir():
+        if (root / "configs").is_dir():
             return root
     raise ConfigError(
         ENV_VAR, "data directory", f"no dbc/ and configs/ under any of {[str(c) for c in candidates]}"
