@@ -1,0 +1,103 @@
+"""Build frozen dataclasses from YAML mappings, with errors that name the file, the key and why.
+
+Flat, explicit and small: every field of the dataclass is a key; nested dataclasses are nested
+mappings; ``float`` fields accept ints; unknown keys are errors (a typo must not be ignored).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import types
+import typing
+from pathlib import Path
+from typing import Any, TypeVar
+
+import yaml
+
+from roadest_can.errors import ConfigError
+
+T = TypeVar("T")
+
+
+def load_yaml(path: str | Path) -> Any:
+    """Parse a YAML file; a missing or malformed file is a ConfigError naming it."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ConfigError(path, "file", exc.strerror or str(exc)) from None
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ConfigError(path, "YAML syntax", " ".join(str(exc).split())) from None
+
+
+def _convert(value: Any, hint: Any, source: object, key: str) -> Any:
+    origin = typing.get_origin(hint)
+    args = typing.get_args(hint)
+    if origin in (typing.Union, types.UnionType):
+        if value is None and type(None) in args:
+            return None
+        (inner,) = [a for a in args if a is not type(None)]
+        return _convert(value, inner, source, key)
+    if dataclasses.is_dataclass(hint) and isinstance(hint, type):
+        return build(hint, value, source, key)
+    if hint is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(source, key, f"expected a number, got {value!r}")
+        if not math.isfinite(value):
+            raise ConfigError(source, key, f"must be finite, got {value!r}")
+        return float(value)
+    if hint is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(source, key, f"expected an integer, got {value!r}")
+        return value
+    if hint is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(source, key, f"expected true or false, got {value!r}")
+        return value
+    if hint is str:
+        if not isinstance(value, str):
+            raise ConfigError(source, key, f"expected a string, got {value!r}")
+        return value
+    if origin in (tuple, list):
+        if not isinstance(value, (list, tuple)):
+            raise ConfigError(source, key, f"expected a list, got {value!r}")
+        item = args[0] if args else Any
+        return tuple(_convert(v, item, source, f"{key}[{i}]") for i, v in enumerate(value))
+    if origin is dict or hint is dict:
+        if not isinstance(value, dict):
+            raise ConfigError(source, key, f"expected a mapping, got {value!r}")
+        return dict(value)
+    return value
+
+
+def build(cls: type[T], mapping: Any, source: object, prefix: str = "") -> T:
+    """``cls(**mapping)`` with every value checked against the field's type."""
+    where = prefix or "<top level>"
+    if mapping is None:
+        mapping = {}
+    if not isinstance(mapping, dict):
+        raise ConfigError(source, where, f"expected a mapping, got {type(mapping).__name__}")
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    for key in mapping:
+        if key not in fields:
+            raise ConfigError(
+                source,
+                f"{prefix}.{key}" if prefix else str(key),
+                f"unknown key (expected one of: {', '.join(fields)})",
+            )
+    values = {}
+    for name in fields:
+        if name in mapping:
+            key = f"{prefix}.{name}" if prefix else name
+            values[name] = _convert(mapping[name], hints[name], source, key)
+    try:
+        return cls(**values)
+    except ConfigError as exc:
+        item = f"{prefix}.{exc.item}" if prefix and not exc.item.startswith(prefix) else exc.item
+        raise ConfigError(source, item, exc.problem) from None
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(source, where, str(exc)) from None
