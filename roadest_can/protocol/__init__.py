@@ -1,1 +1,35 @@
+"""The bus protocol: ``dbc/roadest.dbc``, AUTOSAR E2E, the input gate and signal maps.
 
+Pure functions of (timestamp, frame) and state: no clock, no bus. See ``docs/protocol.md``.
+"""
+
+from roadest_can.protocol.codec import Encoder, decode_frame
+from roadest_can.protocol.counter import CounterConfig, CounterSupervisor, CounterVerdict
+from roadest_can.protocol.dbc import load_dbc, roadest_db
+from roadest_can.protocol.freshness import FreshnessConfig, InputState, InputValidity
+from roadest_can.protocol.gate import GateConfig, InputGate, InputSample, RejectReason, Validity
+from roadest_can.protocol.signal_map import SignalMap, load_signal_map, signal_map_from_mapping
+from roadest_can.protocol.status import Status, worst
+
+__all__ = [
+    "CounterConfig",
+    "CounterSupervisor",
+    "CounterVerdict",
+    "Encoder",
+    "FreshnessConfig",
+    "GateConfig",
+    "InputGate",
+    "InputSample",
+    "InputState",
+    "InputValidity",
+    "RejectReason",
+    "SignalMap",
+    "Status",
+    "Validity",
+    "decode_frame",
+    "load_dbc",
+    "load_signal_map",
+    "roadest_db",
+    "signal_map_from_mapping",
+    "worst",
+]

@@ -1,0 +1,56 @@
+"""Loading DBC files once, strictly, with errors that name the file, the item and the problem."""
+
+from __future__ import annotations
+
+import functools
+import os
+import re
+from pathlib import Path
+
+import cantools
+from cantools.database import Database
+
+from roadest_can.errors import ConfigError
+from roadest_can.resources import dbc_path
+
+_LINE = re.compile(r"line (\d+)")
+_NAMED = re.compile(r"\b(message|signal)\s+'?\"?([A-Za-z_][A-Za-z0-9_]*)")
+
+
+def _item_of(text: str) -> str:
+    """The DBC item a cantools error message is about (``line 12``, ``message X, signal Y``)."""
+    line = _LINE.search(text)
+    if line:
+        return f"line {line.group(1)}"
+    named = [f"{kind} {name}" for kind, name in _NAMED.findall(text)]
+    return ", ".join(dict.fromkeys(named)) or "database"
+
+
+def load_dbc(path: str | os.PathLike[str], strict: bool = True) -> Database:
+    """Parse the DBC file at ``path`` with cantools (``strict`` checks overlaps and sizes).
+
+    Raises :class:`ConfigError` naming the file, the item (line, message or signal) and the problem.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(path, "file", "not found")
+    try:
+        db = cantools.database.load_file(path, database_format="dbc", strict=strict)
+    except (cantools.database.Error, ValueError, KeyError, IndexError, UnicodeDecodeError) as exc:
+        text = str(exc).strip() or type(exc).__name__
+        raise ConfigError(path, _item_of(text), text) from exc
+    if not isinstance(db, Database):  # pragma: no cover - a dbc file always gives a CAN database
+        raise ConfigError(path, "database", "not a CAN database")
+    if not db.messages:
+        raise ConfigError(path, "database", "defines no messages (BO_)")
+    return db
+
+
+@functools.lru_cache(maxsize=8)
+def _load_cached(path: str) -> Database:
+    return load_dbc(path)
+
+
+def roadest_db(path: str | os.PathLike[str] | None = None) -> Database:
+    """The project's own ``dbc/roadest.dbc`` (or a compatible file), loaded once per process."""
+    return _load_cached(str(Path(path).resolve() if path is not None else dbc_path()))

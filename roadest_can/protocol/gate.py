@@ -1,0 +1,413 @@
+"""The input gate: every received frame is classified before anything reaches the estimator.
+
+``InputGate.process(msg)`` returns an :class:`InputSample` in SI units, or ``None`` when the frame
+is not an input (counted in ``ignored``) or is rejected (counted in ``rejections`` by
+:class:`RejectReason`, logged rate-limited). A rejected frame changes no freshness or sample state.
+The checks run cheapest first: error frame, id lookup, remote, CAN FD, DLC, checksum, decode,
+counter, finiteness and range of the used signals, timestamp.
+"""
+
+from __future__ import annotations
+
+import enum
+import logging
+import math
+import os
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import can
+from cantools.database.can.message import Message
+
+from roadest_can.errors import ConfigError
+from roadest_can.protocol.checksum import ChecksumFn, make_checksum
+from roadest_can.protocol.counter import CounterConfig, CounterSupervisor, CounterVerdict
+from roadest_can.protocol.dbc import roadest_db
+from roadest_can.protocol.e2e import default_data_id, profile2_crc_fast
+from roadest_can.protocol.freshness import (
+    Freshness,
+    FreshnessConfig,
+    InputState,
+    InputValidity,
+    absent,
+)
+from roadest_can.protocol.ratelimit import RateLimitedLog
+from roadest_can.protocol.signal_map import InputMap, SignalMap
+from roadest_can.protocol.status import Status
+
+log = logging.getLogger(__name__)
+
+KINDS = ("omega", "torque")
+
+
+class RejectReason(enum.Enum):
+    """Why a frame on an input id did not reach the estimator."""
+
+    ERROR_FRAME = "error_frame"
+    REMOTE_FRAME = "remote_frame"
+    FD_MISMATCH = "fd_mismatch"
+    WRONG_DLC = "wrong_dlc"
+    CRC_MISMATCH = "crc_mismatch"
+    DECODE_ERROR = "decode_error"
+    MISSING_SIGNAL = "missing_signal"
+    COUNTER_REPEATED = "counter_repeated"
+    COUNTER_JUMP = "counter_jump"
+    COUNTER_SYNC = "counter_sync"
+    NOT_FINITE = "not_finite"
+    OUT_OF_RANGE = "out_of_range"
+    TIMESTAMP = "timestamp"
+
+    @property
+    def group(self) -> str:
+        """The ``EstimatorStatus`` counter it is reported in: ``format``, ``e2e`` or ``value``."""
+        return _GROUPS[self]
+
+
+_GROUPS = {
+    RejectReason.ERROR_FRAME: "format",
+    RejectReason.REMOTE_FRAME: "format",
+    RejectReason.FD_MISMATCH: "format",
+    RejectReason.WRONG_DLC: "format",
+    RejectReason.DECODE_ERROR: "format",
+    RejectReason.MISSING_SIGNAL: "format",
+    RejectReason.TIMESTAMP: "format",
+    RejectReason.CRC_MISMATCH: "e2e",
+    RejectReason.COUNTER_REPEATED: "e2e",
+    RejectReason.COUNTER_JUMP: "e2e",
+    RejectReason.COUNTER_SYNC: "e2e",
+    RejectReason.NOT_FINITE: "value",
+    RejectReason.OUT_OF_RANGE: "value",
+}
+_COUNTER_REJECT = {
+    CounterVerdict.REPEATED: RejectReason.COUNTER_REPEATED,
+    CounterVerdict.WRONG_SEQUENCE: RejectReason.COUNTER_JUMP,
+    CounterVerdict.SYNC: RejectReason.COUNTER_SYNC,
+}
+
+
+@dataclass(frozen=True, slots=True)
+class InputSample:
+    """One accepted input: ``kind`` ``"omega"`` (rad/s) or ``"torque"`` (N m) at ``t_s`` (s)."""
+
+    kind: str
+    t_s: float
+    value: float
+
+
+@dataclass(frozen=True)
+class Validity:
+    """Freshness of both inputs at one time."""
+
+    omega: InputValidity
+    torque: InputValidity
+
+    @property
+    def status(self) -> Status:
+        """OK when both are fresh; SENSOR_TIMEOUT if one is stale or never seen; DEGRADED
+        when torque is not configured at all (the estimator runs without the input)."""
+        states = (self.omega.state, self.torque.state)
+        if any(s in (InputState.STALE, InputState.NEVER_SEEN) for s in states):
+            return Status.SENSOR_TIMEOUT
+        if self.omega.state is InputState.ABSENT:  # pragma: no cover - omega is always configured
+            return Status.FAULT
+        if self.torque.state is InputState.ABSENT:
+            return Status.DEGRADED
+        return Status.OK
+
+
+@dataclass(frozen=True)
+class GateConfig:
+    """Gate settings for inputs read from ``dbc/roadest.dbc``."""
+
+    freshness: FreshnessConfig = field(default_factory=FreshnessConfig)
+    counter: CounterConfig = field(default_factory=CounterConfig)
+    #: message name -> E2E data ID (default: low byte of the frame id)
+    data_ids: dict[str, int] = field(default_factory=dict)
+    #: s between two log records of the same reject reason
+    log_interval_s: float = 1.0
+
+
+class _Input:
+    """Everything the hot path needs about one input message, looked up once."""
+
+    __slots__ = (
+        "kind",
+        "name",
+        "frame_id",
+        "is_extended",
+        "is_fd",
+        "length",
+        "decode",
+        "crc_data_id",
+        "checksum",
+        "checksum_signal",
+        "counter_signal",
+        "counter",
+        "fields",
+        "factor",
+        "freshness",
+    )
+
+    def __init__(
+        self,
+        kind: str,
+        message: Message,
+        fields: tuple[tuple[str, float, float], ...],
+        factor: float,
+        freshness: Freshness,
+        counter_signal: str | None,
+        counter: CounterSupervisor | None,
+        crc_data_id: int | None = None,
+        checksum: ChecksumFn | None = None,
+        checksum_signal: str | None = None,
+    ) -> None:
+        self.kind = kind
+        self.name = message.name
+        self.frame_id = message.frame_id
+        self.is_extended = message.is_extended_frame
+        self.is_fd = message.is_fd
+        self.length = message.length
+        self.decode: Callable[..., Any] = message.decode
+        self.crc_data_id = crc_data_id
+        self.checksum = checksum
+        self.checksum_signal = checksum_signal
+        self.counter_signal = counter_signal
+        self.counter = counter
+        self.fields = fields
+        self.factor = factor
+        self.freshness = freshness
+
+
+def _fields(message: Message, names: tuple[str, ...]) -> tuple[tuple[str, float, float], ...]:
+    out = []
+    for name in names:
+        signal = message.get_signal_by_name(name)
+        low = -math.inf if signal.minimum is None else float(signal.minimum)
+        high = math.inf if signal.maximum is None else float(signal.maximum)
+        out.append((name, low, high))
+    return tuple(out)
+
+
+class InputGate:
+    """Classifies received frames into estimator inputs and rejections.
+
+    Build it with :meth:`roadest` (``WheelSpeed``/``WheelTorque`` of ``dbc/roadest.dbc``) or
+    :meth:`from_signal_map` (another vehicle's DBC). Attributes: ``accepted`` (frames passed on),
+    ``ignored`` (ids that are not inputs), ``rejections`` (count per :class:`RejectReason`).
+    """
+
+    def __init__(self, inputs: list[_Input], source: str, log_interval_s: float = 1.0) -> None:
+        self._inputs: dict[int, _Input] = {}
+        self._by_kind: dict[str, _Input] = {}
+        for inp in inputs:
+            if inp.frame_id in self._inputs:
+                raise ConfigError(source, inp.kind, f"frame id {inp.frame_id:#x} used twice")
+            if inp.kind in self._by_kind:
+                raise ConfigError(source, inp.kind, "configured twice")
+            self._inputs[inp.frame_id] = inp
+            self._by_kind[inp.kind] = inp
+        if "omega" not in self._by_kind:
+            raise ConfigError(source, "omega", "no wheel-speed input configured")
+        self.source = source
+        self.accepted = 0
+        self.ignored = 0
+        self.rejections: dict[RejectReason, int] = dict.fromkeys(RejectReason, 0)
+        self._log = RateLimitedLog(log, log_interval_s)
+
+    # ----------------------------------------------------------------- construction
+    @classmethod
+    def roadest(
+        cls, config: GateConfig | None = None, dbc: str | os.PathLike[str] | None = None
+    ) -> InputGate:
+        """The gate for ``WheelSpeed`` (0x100) and ``WheelTorque`` (0x101) of the roadest DBC."""
+        config = config or GateConfig()
+        db = roadest_db(dbc)
+        inputs = []
+        for kind, name, signal in (
+            ("omega", "WheelSpeed", "omega"),
+            ("torque", "WheelTorque", "torque"),
+        ):
+            message = db.get_message_by_name(name)
+            inputs.append(
+                _Input(
+                    kind,
+                    message,
+                    _fields(message, (signal,)),
+                    1.0,
+                    Freshness(config.freshness),
+                    "counter",
+                    CounterSupervisor(config.counter),
+                    crc_data_id=config.data_ids.get(name, default_data_id(message.frame_id)),
+                )
+            )
+        return cls(inputs, str(dbc or "dbc/roadest.dbc"), config.log_interval_s)
+
+    @classmethod
+    def from_signal_map(
+        cls,
+        signal_map: SignalMap,
+        freshness: FreshnessConfig | None = None,
+        log_interval_s: float = 1.0,
+    ) -> InputGate:
+        """The gate for the inputs of a validated :class:`SignalMap`."""
+        freshness = freshness or FreshnessConfig()
+        inputs = []
+        for spec in signal_map.inputs():
+            inputs.append(cls._mapped_input(signal_map, spec, freshness))
+        return cls(inputs, signal_map.source, log_interval_s)
+
+    @staticmethod
+    def _mapped_input(signal_map: SignalMap, spec: InputMap, freshness: FreshnessConfig) -> _Input:
+        message = signal_map.database.get_message_by_name(spec.message)
+        if spec.period_s is not None:
+            freshness = FreshnessConfig(
+                timeout_factor=freshness.timeout_factor, period_s=spec.period_s
+            )
+        checksum = None
+        if spec.checksum is not None:
+            checksum = make_checksum(
+                spec.checksum.algorithm,
+                message.get_signal_by_name(spec.checksum.signal),
+                message.length,
+                spec.checksum.data_id,
+            )
+        return _Input(
+            spec.kind,
+            message,
+            _fields(message, spec.signals),
+            spec.factor_to_si,
+            Freshness(freshness),
+            None if spec.counter is None else spec.counter.signal,
+            None if spec.counter is None else CounterSupervisor(spec.counter.config),
+            checksum=checksum,
+            checksum_signal=None if spec.checksum is None else spec.checksum.signal,
+        )
+
+    # ----------------------------------------------------------------- queries
+    @property
+    def kinds(self) -> tuple[str, ...]:
+        return tuple(self._by_kind)
+
+    def can_filters(self) -> list[dict[str, int | bool]]:
+        """python-can ``can_filters`` passing exactly the input ids (kernel filter on SocketCAN)."""
+        return [
+            {
+                "can_id": inp.frame_id,
+                "can_mask": 0x1FFFFFFF if inp.is_extended else 0x7FF,
+                "extended": inp.is_extended,
+            }
+            for inp in self._inputs.values()
+        ]
+
+    def validity(self, t_s: float) -> Validity:
+        """Fresh / stale / never seen / absent for each input at time ``t_s`` (s)."""
+        per_kind = {}
+        for kind in KINDS:
+            inp = self._by_kind.get(kind)
+            per_kind[kind] = absent() if inp is None else inp.freshness.validity(t_s)
+        return Validity(**per_kind)
+
+    def rejections_by_group(self) -> dict[str, int]:
+        """Rejections summed as ``EstimatorStatus`` counts: ``format``, ``e2e`` and ``value``."""
+        groups = {"format": 0, "e2e": 0, "value": 0}
+        for reason, count in self.rejections.items():
+            groups[reason.group] += count
+        return groups
+
+    @property
+    def rejected(self) -> int:
+        return sum(self.rejections.values())
+
+    # ----------------------------------------------------------------- hot path
+    def _reject(self, reason: RejectReason, msg: can.Message, detail: object = "") -> None:
+        """Count and log (rate-limited) a rejection; callers return ``None`` after it."""
+        self.rejections[reason] += 1
+        self._log.warning(
+            reason,
+            msg.timestamp,
+            "rejected frame id %#x at t=%.6f s: %s %s",
+            msg.arbitration_id,
+            msg.timestamp,
+            reason.value,
+            detail,
+        )
+
+    def process(self, msg: can.Message) -> InputSample | None:
+        """Gate one received frame; ``msg.timestamp`` (s) is its time."""
+        if msg.is_error_frame:
+            self._reject(RejectReason.ERROR_FRAME, msg)
+            return None
+        inp = self._inputs.get(msg.arbitration_id)
+        if inp is None or msg.is_extended_id is not inp.is_extended:
+            self.ignored += 1
+            return None
+        if msg.is_remote_frame:
+            self._reject(RejectReason.REMOTE_FRAME, msg, inp.name)
+            return None
+        if msg.is_fd is not inp.is_fd:
+            self._reject(RejectReason.FD_MISMATCH, msg, inp.name)
+            return None
+        data = msg.data
+        if len(data) != inp.length or msg.dlc != inp.length:
+            self._reject(RejectReason.WRONG_DLC, msg, f"{len(data)} bytes, want {inp.length}")
+            return None
+        if inp.crc_data_id is not None and data[0] != profile2_crc_fast(data, inp.crc_data_id):
+            self._reject(RejectReason.CRC_MISMATCH, msg, inp.name)
+            return None
+        try:
+            values = inp.decode(data, decode_choices=False)
+        except Exception as exc:  # cantools raises several types for undecodable payloads
+            self._reject(RejectReason.DECODE_ERROR, msg, exc)
+            return None
+        if inp.checksum is not None:
+            expected = inp.checksum(msg.arbitration_id, bytes(data))
+            if values.get(inp.checksum_signal) != expected:
+                self._reject(RejectReason.CRC_MISMATCH, msg, inp.name)
+                return None
+        t_s = msg.timestamp
+        freshness = inp.freshness
+        last_t_s = freshness.last_t_s
+        if not math.isfinite(t_s) or (last_t_s is not None and t_s < last_t_s):
+            self._reject(RejectReason.TIMESTAMP, msg, f"t={t_s} after {last_t_s}")
+            return None
+        counter = inp.counter
+        count: Any = 0
+        if counter is not None:
+            if last_t_s is not None and t_s - last_t_s > freshness.timeout_s:
+                counter.reset()  # after a timeout the sender may have restarted
+            count = values.get(inp.counter_signal)
+            if count is None:
+                self._reject(RejectReason.MISSING_SIGNAL, msg, inp.counter_signal)
+                return None
+            verdict = counter.check(count)
+            if verdict not in _ACCEPTED_COUNTER:
+                self._reject(_COUNTER_REJECT[verdict], msg, f"counter {count}")
+                return None
+        total = 0.0
+        for name, low, high in inp.fields:
+            value = values.get(name)
+            if value is None:
+                self._reject(RejectReason.MISSING_SIGNAL, msg, name)
+                return None
+            if not math.isfinite(value):
+                self._reject(RejectReason.NOT_FINITE, msg, f"{name}={value}")
+                return None
+            if not low <= value <= high:
+                self._reject(RejectReason.OUT_OF_RANGE, msg, f"{name}={value}")
+                return None
+            total += value
+        si = inp.factor * total / len(inp.fields)
+        if not math.isfinite(si):  # pragma: no cover - finite inputs and a finite factor
+            self._reject(RejectReason.NOT_FINITE, msg, f"{inp.kind}={si}")
+            return None
+        if counter is not None:
+            counter.commit(count)
+        freshness.observe(t_s)
+        self.accepted += 1
+        return InputSample(inp.kind, t_s, si)
+
+
+_ACCEPTED_COUNTER = frozenset(
+    {CounterVerdict.INITIAL, CounterVerdict.OK, CounterVerdict.OK_SOME_LOST}
+)

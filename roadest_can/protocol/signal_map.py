@@ -1,0 +1,291 @@
+"""Signal maps: reading wheel speed and torque from another vehicle's own DBC.
+
+A signal map is a YAML file (or a mapping inside the gateway's config)::
+
+    dbc: ../../dbc/examples/toyota_like.dbc   # relative to the YAML file
+    dbc_strict: true                          # cantools' consistency checks
+    wheel_radius_m: 0.31                      # m; converts km/h and m/s to rad/s
+    omega:
+      message: WHEEL_SPEEDS
+      signals: [WHEEL_SPEED_RL, WHEEL_SPEED_RR]   # one wheel, or the mean of several
+      unit: km/h                                   # km/h | m/s | rpm | rad/s
+      counter: null            # or a signal name, or {signal: C, max_delta: 3, sync_frames: 1}
+      checksum: null           # or {signal: CHECKSUM, algorithm: sum | xor | autosar_profile2}
+      period_s: null           # s; null: learned from the traffic
+    torque:                    # optional: without it the estimate is DEGRADED
+      message: ENGINE
+      signals: [ENGINE_TORQUE]
+      unit: N m                # N m | kN m
+      gear_ratio: 12.5         # wheel torque = signal x gear_ratio / driven_wheels
+      driven_wheels: 2
+
+:func:`load_signal_map` validates every name against the DBC; errors name the file, the key and
+the problem.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+from cantools.database import Database
+from cantools.database.can.message import Message
+
+from roadest_can.errors import ConfigError
+from roadest_can.protocol.checksum import ALGORITHMS
+from roadest_can.protocol.counter import CounterConfig
+from roadest_can.protocol.dbc import load_dbc
+
+#: wheel-speed units and their factor to rad/s (``None``: divide by the wheel radius)
+OMEGA_UNITS = ("km/h", "m/s", "rpm", "rad/s")
+#: torque units and their factor to N m
+TORQUE_UNITS = {"N m": 1.0, "Nm": 1.0, "kN m": 1000.0}
+
+
+@dataclass(frozen=True)
+class CounterSpec:
+    signal: str
+    config: CounterConfig
+
+
+@dataclass(frozen=True)
+class ChecksumSpec:
+    signal: str
+    algorithm: str
+    #: data ID for ``autosar_profile2`` (None: low byte of the frame id)
+    data_id: int | None = None
+
+
+@dataclass(frozen=True)
+class InputMap:
+    """Where one input (``"omega"`` or ``"torque"``) is found and how it becomes SI."""
+
+    kind: str
+    message: str
+    signals: tuple[str, ...]
+    unit: str
+    #: SI value = factor_to_si x mean(signal values)
+    factor_to_si: float
+    counter: CounterSpec | None = None
+    checksum: ChecksumSpec | None = None
+    #: s; None: learned
+    period_s: float | None = None
+
+
+@dataclass(frozen=True)
+class SignalMap:
+    source: str
+    dbc_path: Path
+    database: Database
+    wheel_radius_m: float
+    omega: InputMap
+    torque: InputMap | None
+
+    def inputs(self) -> tuple[InputMap, ...]:
+        return (self.omega,) if self.torque is None else (self.omega, self.torque)
+
+
+_TOP_KEYS = {"dbc", "dbc_strict", "wheel_radius_m", "omega", "torque"}
+_INPUT_KEYS = {"message", "signals", "signal", "unit", "counter", "checksum", "period_s"}
+_TORQUE_KEYS = _INPUT_KEYS | {"gear_ratio", "driven_wheels"}
+
+
+class _Reader:
+    """Typed access to a mapping, with errors that name the file and the dotted key."""
+
+    def __init__(self, source: str) -> None:
+        self.source = source
+
+    def fail(self, key: str, problem: str) -> ConfigError:
+        return ConfigError(self.source, key, problem)
+
+    def mapping(self, value: Any, key: str, allowed: set[str]) -> Mapping[str, Any]:
+        if not isinstance(value, Mapping):
+            raise self.fail(key or "document", f"expected a mapping, got {type(value).__name__}")
+        unknown = sorted(set(map(str, value)) - allowed)
+        if unknown:
+            where = f"{key}.{unknown[0]}" if key else unknown[0]
+            raise self.fail(where, f"unknown key (allowed: {', '.join(sorted(allowed))})")
+        return value
+
+    def string(self, value: Any, key: str) -> str:
+        if not isinstance(value, str) or not value:
+            raise self.fail(key, f"expected a non-empty string, got {value!r}")
+        return value
+
+    def number(self, value: Any, key: str, *, positive: bool = True) -> float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise self.fail(key, f"expected a number, got {value!r}")
+        number = float(value)
+        if not math.isfinite(number) or (positive and number <= 0):
+            raise self.fail(
+                key, f"expected a finite {'positive ' if positive else ''}number, got {value!r}"
+            )
+        return number
+
+    def integer(self, value: Any, key: str, low: int, high: int) -> int:
+        if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+            raise self.fail(key, f"expected an integer in {low}..{high}, got {value!r}")
+        return value
+
+
+def _message(read: _Reader, db: Database, name: str, key: str, dbc: Path) -> Message:
+    try:
+        return db.get_message_by_name(name)
+    except KeyError:
+        known = ", ".join(sorted(m.name for m in db.messages)[:20])
+        raise read.fail(key, f"no message {name!r} in {dbc} (has: {known})") from None
+
+
+def _signal_names(read: _Reader, message: Message, names: list[str], key: str, dbc: Path) -> None:
+    known = {s.name for s in message.signals}
+    for i, name in enumerate(names):
+        if name not in known:
+            raise read.fail(
+                f"{key}[{i}]" if key.endswith("signals") else key,
+                f"no signal {name!r} in message {message.name} of {dbc}"
+                f" (has: {', '.join(sorted(known))})",
+            )
+
+
+def _integer_signal(read: _Reader, message: Message, name: str, key: str) -> None:
+    signal = message.get_signal_by_name(name)
+    if signal.scale != 1 or signal.offset != 0 or signal.is_signed or signal.is_float:
+        raise read.fail(key, f"signal {name!r} must be an unsigned integer (factor 1, offset 0)")
+
+
+def _counter(
+    read: _Reader, value: Any, key: str, message: Message, dbc: Path
+) -> CounterSpec | None:
+    if value is None:
+        return None
+    if isinstance(value, str):
+        value = {"signal": value}
+    spec = read.mapping(value, key, {"signal", "max_delta", "sync_frames"})
+    name = read.string(spec.get("signal"), f"{key}.signal")
+    _signal_names(read, message, [name], f"{key}.signal", dbc)
+    _integer_signal(read, message, name, f"{key}.signal")
+    modulus = 1 << message.get_signal_by_name(name).length
+    if modulus < 4:
+        raise read.fail(f"{key}.signal", f"a {modulus}-value counter cannot detect a sequence")
+    max_delta = read.integer(
+        spec.get("max_delta", min(3, modulus // 2)), f"{key}.max_delta", 1, modulus - 1
+    )
+    sync = read.integer(spec.get("sync_frames", 1), f"{key}.sync_frames", 0, 1000)
+    return CounterSpec(name, CounterConfig(modulus=modulus, max_delta=max_delta, sync_frames=sync))
+
+
+def _checksum(
+    read: _Reader, value: Any, key: str, message: Message, dbc: Path
+) -> ChecksumSpec | None:
+    if value is None:
+        return None
+    spec = read.mapping(value, key, {"signal", "algorithm", "data_id"})
+    name = read.string(spec.get("signal"), f"{key}.signal")
+    _signal_names(read, message, [name], f"{key}.signal", dbc)
+    _integer_signal(read, message, name, f"{key}.signal")
+    algorithm = read.string(spec.get("algorithm"), f"{key}.algorithm")
+    if algorithm not in ALGORITHMS:
+        raise read.fail(
+            f"{key}.algorithm", f"unknown {algorithm!r} (known: {', '.join(ALGORITHMS)})"
+        )
+    data_id = spec.get("data_id")
+    if data_id is not None:
+        data_id = read.integer(data_id, f"{key}.data_id", 0, 255)
+    if algorithm == "autosar_profile2":
+        signal = message.get_signal_by_name(name)
+        if signal.length != 8 or signal.start not in (0, 7):
+            raise read.fail(f"{key}.signal", "autosar_profile2 needs an 8-bit checksum in byte 0")
+    return ChecksumSpec(name, algorithm, data_id)
+
+
+def _input(
+    read: _Reader, value: Any, kind: str, db: Database, dbc: Path, radius_m: float
+) -> InputMap:
+    key = kind
+    spec = read.mapping(value, key, _TORQUE_KEYS if kind == "torque" else _INPUT_KEYS)
+    message = _message(
+        read, db, read.string(spec.get("message"), f"{key}.message"), f"{key}.message", dbc
+    )
+    if "signal" in spec and "signals" in spec:
+        raise read.fail(f"{key}.signals", "give either 'signal' or 'signals', not both")
+    raw = spec.get("signals", [spec["signal"]] if "signal" in spec else None)
+    if not isinstance(raw, list) or not raw:
+        raise read.fail(f"{key}.signals", f"expected a non-empty list of signal names, got {raw!r}")
+    names = [read.string(n, f"{key}.signals[{i}]") for i, n in enumerate(raw)]
+    _signal_names(read, message, names, f"{key}.signals", dbc)
+    unit = read.string(spec.get("unit"), f"{key}.unit")
+    if kind == "omega":
+        if unit not in OMEGA_UNITS:
+            raise read.fail(f"{key}.unit", f"unknown {unit!r} (known: {', '.join(OMEGA_UNITS)})")
+        factor = {
+            "km/h": 1.0 / (3.6 * radius_m),
+            "m/s": 1.0 / radius_m,
+            "rpm": 2.0 * math.pi / 60.0,
+            "rad/s": 1.0,
+        }[unit]
+    else:
+        if unit not in TORQUE_UNITS:
+            raise read.fail(f"{key}.unit", f"unknown {unit!r} (known: {', '.join(TORQUE_UNITS)})")
+        gear = read.number(spec.get("gear_ratio", 1.0), f"{key}.gear_ratio", positive=False)
+        if gear == 0.0:
+            raise read.fail(f"{key}.gear_ratio", "must not be 0")
+        wheels = read.integer(spec.get("driven_wheels", 1), f"{key}.driven_wheels", 1, 8)
+        factor = TORQUE_UNITS[unit] * gear / wheels
+    period = spec.get("period_s")
+    return InputMap(
+        kind=kind,
+        message=message.name,
+        signals=tuple(names),
+        unit=unit,
+        factor_to_si=factor,
+        counter=_counter(read, spec.get("counter"), f"{key}.counter", message, dbc),
+        checksum=_checksum(read, spec.get("checksum"), f"{key}.checksum", message, dbc),
+        period_s=None if period is None else read.number(period, f"{key}.period_s"),
+    )
+
+
+def signal_map_from_mapping(
+    data: Any, source: str | os.PathLike[str], base_dir: str | os.PathLike[str] | None = None
+) -> SignalMap:
+    """Build and validate a :class:`SignalMap` from parsed YAML; ``source`` names it in errors."""
+    read = _Reader(str(source))
+    top = read.mapping(data, "", _TOP_KEYS)
+    for required in ("dbc", "wheel_radius_m", "omega"):
+        if top.get(required) is None:
+            raise read.fail(required, "missing")
+    dbc = Path(read.string(top["dbc"], "dbc"))
+    if not dbc.is_absolute():
+        dbc = Path(base_dir if base_dir is not None else Path(source).parent) / dbc
+    strict = top.get("dbc_strict", True)
+    if not isinstance(strict, bool):
+        raise read.fail("dbc_strict", f"expected true or false, got {strict!r}")
+    db = load_dbc(dbc, strict=strict)
+    radius = read.number(top["wheel_radius_m"], "wheel_radius_m")
+    omega = _input(read, top["omega"], "omega", db, dbc, radius)
+    torque_raw = top.get("torque")
+    torque = None if torque_raw is None else _input(read, torque_raw, "torque", db, dbc, radius)
+    if torque is not None and torque.message == omega.message:
+        raise read.fail("torque.message", "must differ from omega.message (one input per frame)")
+    return SignalMap(str(source), dbc, db, radius, omega, torque)
+
+
+def load_signal_map(path: str | os.PathLike[str]) -> SignalMap:
+    """Read and validate the signal-map YAML file at ``path``."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ConfigError(path, "file", exc.strerror or str(exc)) from exc
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        item = f"line {mark.line + 1}" if mark is not None else "YAML"
+        raise ConfigError(path, item, f"invalid YAML: {getattr(exc, 'problem', exc)}") from exc
+    return signal_map_from_mapping(data, path)
