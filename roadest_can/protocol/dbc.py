@@ -14,7 +14,8 @@ from roadest_can.errors import ConfigError
 from roadest_can.resources import dbc_path
 
 _LINE = re.compile(r"line (\d+)")
-_NAMED = re.compile(r"\b(message|signal)\s+'?\"?([A-Za-z_][A-Za-z0-9_]*)")
+_NAMED = re.compile(r"\b(message|signals?)\s+'?\"?(\w+)(?:'?\"?\s+and\s+'?\"?(\w+))?")
+_WRAPPED = re.compile(r'^\w+: "(.*)"$', re.DOTALL)
 
 
 def _item_of(text: str) -> str:
@@ -22,7 +23,10 @@ def _item_of(text: str) -> str:
     line = _LINE.search(text)
     if line:
         return f"line {line.group(1)}"
-    named = [f"{kind} {name}" for kind, name in _NAMED.findall(text)]
+    named = []
+    for kind, first, second in _NAMED.findall(text):
+        names = f"{first} and {second}" if second else first
+        named.append(f"{'signals' if second else kind.rstrip('s')} {names}")
     return ", ".join(dict.fromkeys(named)) or "database"
 
 
@@ -38,6 +42,8 @@ def load_dbc(path: str | os.PathLike[str], strict: bool = True) -> Database:
         db = cantools.database.load_file(path, database_format="dbc", strict=strict)
     except (cantools.database.Error, ValueError, KeyError, IndexError, UnicodeDecodeError) as exc:
         text = str(exc).strip() or type(exc).__name__
+        unwrapped = _WRAPPED.match(text)  # cantools wraps the cause as 'DBC: "..."'
+        text = unwrapped.group(1) if unwrapped else text
         raise ConfigError(path, _item_of(text), text) from exc
     if not isinstance(db, Database):  # pragma: no cover - a dbc file always gives a CAN database
         raise ConfigError(path, "database", "not a CAN database")

@@ -1,0 +1,112 @@
+"""dbc/roadest.dbc is the contract: names, ids, senders, cycle times, units, ranges, comments."""
+
+from __future__ import annotations
+
+import cantools
+import pytest
+
+from roadest_can.errors import ConfigError
+from roadest_can.protocol import Status, load_dbc
+from roadest_can.resources import dbc_path
+
+EXPECTED = {
+    "WheelSpeed": (0x100, "ECU", 1, {"omega"}),
+    "WheelTorque": (0x101, "ECU", 1, {"torque"}),
+    "RoadEstimate": (
+        0x300,
+        "GW",
+        10,
+        {"theta", "mu_max", "v_est", "friction_force", "slip", "status"},
+    ),
+    "EstimatorStatus": (
+        0x301,
+        "GW",
+        100,
+        {
+            "theta_std",
+            "innovation",
+            "rejected_format",
+            "rejected_e2e",
+            "rejected_value",
+            "overruns",
+        },
+    ),
+    "SimTruth": (0x7F0, "ECU", 10, {"theta", "v", "z"}),
+}
+
+
+@pytest.fixture(scope="module")
+def db() -> cantools.database.Database:
+    return cantools.database.load_file(dbc_path(), strict=True)
+
+
+def test_messages_ids_senders_cycle_times(db) -> None:
+    assert {m.name for m in db.messages} == set(EXPECTED)
+    for name, (frame_id, sender, cycle_ms, signals) in EXPECTED.items():
+        message = db.get_message_by_name(name)
+        assert message.frame_id == frame_id
+        assert not message.is_extended_frame and not message.is_fd
+        assert message.length <= 8
+        assert message.senders == [sender]
+        assert message.cycle_time == cycle_ms
+        assert {s.name for s in message.signals} == signals | {"crc", "counter"}
+
+
+def test_e2e_layout_crc_byte0_counter_low_nibble_byte1(db) -> None:
+    for message in db.messages:
+        crc = message.get_signal_by_name("crc")
+        counter = message.get_signal_by_name("counter")
+        assert (crc.start, crc.length, crc.byte_order) == (0, 8, "little_endian")
+        assert (counter.start, counter.length, counter.byte_order) == (8, 4, "little_endian")
+
+
+def test_every_signal_has_unit_range_and_comment(db) -> None:
+    for message in db.messages:
+        assert message.comment
+        for signal in message.signals:
+            assert signal.unit, f"{message.name}.{signal.name}"
+            assert signal.minimum is not None and signal.maximum is not None
+            assert signal.minimum < signal.maximum
+            assert signal.comment, f"{message.name}.{signal.name}"
+
+
+def test_resolutions(db) -> None:
+    omega = db.get_message_by_name("WheelSpeed").get_signal_by_name("omega")
+    torque = db.get_message_by_name("WheelTorque").get_signal_by_name("torque")
+    assert omega.is_signed and omega.scale <= 0.01 and omega.minimum < 0 < 250 <= omega.maximum
+    # the paper's torques are 0.5-3 N m: 1e-4 N m is below 0.02 % of them
+    assert torque.is_signed and torque.scale <= 1e-4 and torque.minimum < 0 < torque.maximum
+    theta = db.get_message_by_name("RoadEstimate").get_signal_by_name("theta")
+    assert theta.scale <= 0.002 and theta.maximum >= 5
+
+
+def test_status_value_table_matches_enum(db) -> None:
+    status = db.get_message_by_name("RoadEstimate").get_signal_by_name("status")
+    assert {int(k): str(v) for k, v in status.choices.items()} == {s.value: s.name for s in Status}
+
+
+def test_loader_wraps_syntax_error_with_file_and_line(tmp_path) -> None:
+    broken = tmp_path / "broken.dbc"
+    text = dbc_path().read_text().replace(" SG_ omega : 16|24@1-", " SG_ omega : 16|24@@1-")
+    broken.write_text(text)
+    with pytest.raises(ConfigError) as info:
+        load_dbc(broken)
+    assert info.value.source == str(broken)
+    assert info.value.item.startswith("line ")
+    assert "syntax" in info.value.problem.lower()
+
+
+def test_loader_wraps_strict_overlap_with_message_and_signal(tmp_path) -> None:
+    broken = tmp_path / "overlap.dbc"
+    text = dbc_path().read_text().replace(" SG_ omega : 16|24@1-", " SG_ omega : 8|24@1-")
+    broken.write_text(text)
+    with pytest.raises(ConfigError) as info:
+        load_dbc(broken)
+    assert str(broken) in str(info.value)
+    assert "omega" in info.value.item or "omega" in info.value.problem
+    assert "overlap" in info.value.problem.lower()
+
+
+def test_loader_missing_file(tmp_path) -> None:
+    with pytest.raises(ConfigError, match="not found"):
+        load_dbc(tmp_path / "nope.dbc")
