@@ -1,0 +1,103 @@
+"""The estimator interface shared by the PI-EKF, the passivity observer and the augmented EKF.
+
+Every estimator is driven by timestamps handed in by the caller (never the clock): ``predict(t_s,
+torque_nm)`` propagates the model from ``t_s`` of the last call to ``t_s`` with the torque held,
+``update(t_s, omega_rad_s)`` predicts to ``t_s`` if needed and corrects with a wheel-speed
+measurement. A tick without a measurement only predicts, so measurements may come at any rate.
+A bad number (NaN, inf, time going backwards) raises :class:`InvalidInputError` and changes nothing.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+from roadest_can.errors import InvalidInputError
+
+
+@runtime_checkable
+class Estimator(Protocol):
+    """What the gateway, the ECU and the experiments may rely on."""
+
+    name: str  #: the config ``kind`` ("pi_ekf", "passivity", ...)
+
+    @property
+    def t_s(self) -> float: ...  # time of the current estimate [s]
+
+    def reset(
+        self, t_s: float, omega_rad_s: float, theta: float | None = None, v_m_s: float | None = None
+    ) -> None: ...
+
+    def predict(self, t_s: float, torque_nm: float) -> None: ...
+
+    def update(self, t_s: float, omega_rad_s: float) -> None: ...
+
+    @property
+    def x(self) -> np.ndarray: ...  # (3,) copy: v [m/s], omega [rad/s], z [m]
+
+    @property
+    def P(self) -> np.ndarray: ...  # (3, 3) state covariance
+
+    @property
+    def theta(self) -> float: ...
+
+    @property
+    def theta_std(self) -> float: ...
+
+    @property
+    def innovation(self) -> float: ...  # last y - h(x_prior) [rad/s]
+
+    @property
+    def confidence(self) -> float: ...  # 0 (no idea) .. 1 (converged and observable)
+
+    @property
+    def observable(self) -> bool: ...  # is theta being corrected right now
+
+    def snapshot(self) -> dict[str, Any]: ...
+
+    def restore(self, snapshot: dict[str, Any]) -> None: ...
+
+
+def finite(name: str, value: float) -> float:
+    """``value`` as a float, or :class:`InvalidInputError` naming ``name``."""
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise InvalidInputError(f"{name} must be a number, got {value!r}") from None
+    if not math.isfinite(number):
+        raise InvalidInputError(f"{name} must be finite, got {number!r}")
+    return number
+
+
+def step_to(name: str, t_s: float, now_s: float) -> tuple[float, float]:
+    """Validated ``(t_s, dt_s)`` for a step from ``now_s`` to ``t_s`` (``dt_s >= 0``)."""
+    t = finite(f"{name}: t_s", t_s)
+    dt = t - now_s
+    if dt < 0.0:
+        raise InvalidInputError(
+            f"{name}: t_s={t!r} is before the estimate's time {now_s!r} (dt < 0)"
+        )
+    return t, dt
+
+
+def snapshot_field(snapshot: dict[str, Any], key: str, shape: tuple[int, ...]) -> np.ndarray:
+    """A finite float array from a snapshot, or :class:`InvalidInputError`."""
+    if not isinstance(snapshot, dict) or key not in snapshot:
+        raise InvalidInputError(f"snapshot: missing {key!r}")
+    try:
+        array = np.asarray(snapshot[key], dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidInputError(f"snapshot: {key!r} is not numeric") from None
+    if array.shape != shape:
+        raise InvalidInputError(f"snapshot: {key!r} has shape {array.shape}, expected {shape}")
+    if not np.all(np.isfinite(array)):
+        raise InvalidInputError(f"snapshot: {key!r} is not finite")
+    return array
+
+
+def check_kind(snapshot: dict[str, Any], kind: str) -> None:
+    if not isinstance(snapshot, dict) or snapshot.get("kind") != kind:
+        got = snapshot.get("kind") if isinstance(snapshot, dict) else snapshot
+        raise InvalidInputError(f"snapshot: kind {got!r} does not match estimator {kind!r}")

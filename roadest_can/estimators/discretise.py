@@ -1,0 +1,129 @@
+"""Discrete-time propagation of the LuGre wheel model for the EKFs: state, covariance, sensitivity.
+
+The continuous model ``x' = f(x, u, theta)`` (``roadest_can.physics.lugre``) is propagated from one
+time to the next with the torque held (zero-order hold) in substeps of at most ``max_substep_s``.
+Each substep of length ``h`` linearises once at its start (``A = df/dx``, ``G = df/dtheta``) and
+uses the second-order Taylor (exponential-integrator) step
+
+    x   <- x + h f + h^2/2 A f                     (exact to O(h^3) for the autonomous ZOH system)
+    Phi  = I + h A + h^2/2 A^2                      (transition matrix of the same order)
+    P   <- Phi P Phi^T + Qc h                       (Qc: continuous spectral density, so Q ~ dt)
+    W   <- Phi W + (h I + h^2/2 A) G                (W = dx/dtheta, the parameter sensitivity)
+
+Stability: ``1 + h lam + (h lam)^2/2`` has modulus < 1 for real ``h lam`` in (-2, 0). The LuGre
+bristle mode is the stiff one (about -100 .. -1000 1/s), so each substep is additionally shortened
+to ``h <= 1/max|A_ii|``: a 10 ms measurement interval (100 Hz) becomes ten or more substeps and the
+filter stays stable at any measurement rate.
+
+Everything is plain float arithmetic on tuples (``P`` as its six upper-triangle entries): on a
+3-state model this is several times faster than numpy calls, and it is the estimator's hot path.
+"""
+
+from __future__ import annotations
+
+import math
+
+from roadest_can.physics.lugre import linearise
+from roadest_can.physics.params import VehicleParams
+
+#: P as (p00, p01, p02, p11, p12, p22)
+Sym3 = tuple[float, float, float, float, float, float]
+Vec3 = tuple[float, float, float]
+
+#: a substep never makes ``h * |A_ii|`` larger than this (inside the Taylor-2 stability interval)
+STIFF_LIMIT = 1.0
+
+
+def propagate(
+    x: Vec3,
+    P: Sym3,
+    W: Vec3,
+    u: float,
+    theta: float,
+    dt_s: float,
+    q_c: Vec3,
+    p: VehicleParams,
+    max_substep_s: float,
+) -> tuple[Vec3, Sym3, Vec3, Vec3]:
+    """Propagate ``(x, P, W)`` over ``dt_s`` with torque ``u``; also return the last ``df/dtheta``.
+
+    ``q_c`` is the diagonal of the continuous process-noise spectral density (v, omega, z).
+    """
+    v, w, z = x
+    p00, p01, p02, p11, p12, p22 = P
+    s0, s1, s2 = W
+    q0, q1, q2 = q_c
+    g0 = g1 = g2 = 0.0
+    remaining = dt_s
+    while remaining > 0.0:
+        lin = linearise(v, w, z, u, theta, p)
+        (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = lin.dfdx
+        f0, f1, f2 = lin.f
+        g0, g1, g2 = lin.dfdtheta
+        stiff = max(abs(a00), abs(a11), abs(a22))
+        h = remaining if remaining <= max_substep_s else max_substep_s
+        if h * stiff > STIFF_LIMIT:
+            h = STIFF_LIMIT / stiff
+        remaining -= h
+        if remaining < 1e-12:
+            remaining = 0.0
+        hh = 0.5 * h * h
+        # state: x + h f + h^2/2 A f
+        v += h * f0 + hh * (a00 * f0 + a01 * f1 + a02 * f2)
+        w += h * f1 + hh * (a10 * f0 + a11 * f1 + a12 * f2)
+        z += h * f2 + hh * (a20 * f0 + a21 * f1 + a22 * f2)
+        # Phi = I + h A + h^2/2 A^2
+        b00 = 1.0 + h * a00 + hh * (a00 * a00 + a01 * a10 + a02 * a20)
+        b01 = h * a01 + hh * (a00 * a01 + a01 * a11 + a02 * a21)
+        b02 = h * a02 + hh * (a00 * a02 + a01 * a12 + a02 * a22)
+        b10 = h * a10 + hh * (a10 * a00 + a11 * a10 + a12 * a20)
+        b11 = 1.0 + h * a11 + hh * (a10 * a01 + a11 * a11 + a12 * a21)
+        b12 = h * a12 + hh * (a10 * a02 + a11 * a12 + a12 * a22)
+        b20 = h * a20 + hh * (a20 * a00 + a21 * a10 + a22 * a20)
+        b21 = h * a21 + hh * (a20 * a01 + a21 * a11 + a22 * a21)
+        b22 = 1.0 + h * a22 + hh * (a20 * a02 + a21 * a12 + a22 * a22)
+        # M = Phi P, then P = M Phi^T + Qc h (upper triangle only: symmetric by construction)
+        m00 = b00 * p00 + b01 * p01 + b02 * p02
+        m01 = b00 * p01 + b01 * p11 + b02 * p12
+        m02 = b00 * p02 + b01 * p12 + b02 * p22
+        m10 = b10 * p00 + b11 * p01 + b12 * p02
+        m11 = b10 * p01 + b11 * p11 + b12 * p12
+        m12 = b10 * p02 + b11 * p12 + b12 * p22
+        m20 = b20 * p00 + b21 * p01 + b22 * p02
+        m21 = b20 * p01 + b21 * p11 + b22 * p12
+        m22 = b20 * p02 + b21 * p12 + b22 * p22
+        p00 = m00 * b00 + m01 * b01 + m02 * b02 + q0 * h
+        p01 = m00 * b10 + m01 * b11 + m02 * b12
+        p02 = m00 * b20 + m01 * b21 + m02 * b22
+        p11 = m10 * b10 + m11 * b11 + m12 * b12 + q1 * h
+        p12 = m10 * b20 + m11 * b21 + m12 * b22
+        p22 = m20 * b20 + m21 * b21 + m22 * b22 + q2 * h
+        # sensitivity: W = Phi W + (h I + h^2/2 A) G
+        s0, s1, s2 = (
+            b00 * s0 + b01 * s1 + b02 * s2 + h * g0 + hh * (a00 * g0 + a01 * g1 + a02 * g2),
+            b10 * s0 + b11 * s1 + b12 * s2 + h * g1 + hh * (a10 * g0 + a11 * g1 + a12 * g2),
+            b20 * s0 + b21 * s1 + b22 * s2 + h * g2 + hh * (a20 * g0 + a21 * g1 + a22 * g2),
+        )
+    return (v, w, z), (p00, p01, p02, p11, p12, p22), (s0, s1, s2), (g0, g1, g2)
+
+
+def sym_to_rows(P: Sym3) -> list[list[float]]:
+    p00, p01, p02, p11, p12, p22 = P
+    return [[p00, p01, p02], [p01, p11, p12], [p02, p12, p22]]
+
+
+def is_covariance(P: Sym3) -> bool:
+    """Finite, positive diagonal, and positive leading minors (a cheap PSD check for 3x3)."""
+    p00, p01, p02, p11, p12, p22 = P
+    if not all(math.isfinite(q) for q in P):
+        return False
+    if p00 <= 0.0 or p11 <= 0.0 or p22 <= 0.0:
+        return False
+    minor = p00 * p11 - p01 * p01
+    det = (
+        p00 * (p11 * p22 - p12 * p12)
+        - p01 * (p01 * p22 - p12 * p02)
+        + p02 * (p01 * p12 - p11 * p02)
+    )
+    scale = p00 * p11 * p22
+    return minor >= -1e-12 * p00 * p11 and det >= -1e-9 * scale

@@ -1,0 +1,268 @@
+"""PI-EKF of Matusko, Petrovic & Peric (2003), eq. (12)-(19), with a sign-correct integral term.
+
+EKF on ``x = (v, omega, z)`` with ``theta`` a known parameter of ``f`` and ``h(x) = omega``
+(``H = [0, 1, 0]``), discretised as in :mod:`roadest_can.estimators.discretise`. The measurement
+update (12)-(14) has a scalar innovation variance ``S = P11 + R``, so there is no matrix inverse;
+the covariance update is the Joseph form (symmetric and PSD for any gain, eq. (14) is not).
+
+The integral term (19) is ``theta += K_I * (dt/1 ms) * d * e`` with ``e = y - omega_prior`` and
+``dt`` the time since the previous measurement (``K_I`` is per the paper's 1 ms sample, so the
+same value works at 100 Hz and 1 kHz), and the direction ``d``:
+
+* ``sensitivity="paper"``: ``d = paper_sign`` (fixed, eq. (19) literally with ``K_I*paper_sign``).
+  In this model a larger theta (slipperier road) *lowers* omega under braking, so the paper's
+  braking experiments need ``paper_sign = -1``; the same fixed sign diverges under traction.
+* ``sensitivity="signed"`` (default): ``d = psi / (|psi| + psi_min)`` where ``psi`` is the
+  sensitivity of the predicted omega to theta, ``dx/dtheta`` propagated through the same
+  discretisation and the EKF's corrections (a parameter-sensitivity filter). Its sign follows the
+  slip (negative braking, positive traction). When the instantaneous sensitivity
+  ``|d omega'/d theta|`` is below ``observability_threshold`` (near-zero slip, standstill), theta
+  is held, ``observable`` is False and the confidence decays.
+
+``theta`` is clamped to ``theta_bounds`` (clamping the integrator is its anti-windup). Its variance
+follows the recursion of the fixed-gain scalar filter: ``p += q_theta*dt`` between measurements,
+``p = (1 - k psi)^2 p + k^2 S`` at each update with the gain ``k = K_I (dt/1 ms) d`` actually used.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from typing import Any
+
+import numpy as np
+
+from roadest_can.errors import InvalidInputError
+from roadest_can.estimators.base import check_kind, finite, snapshot_field, step_to
+from roadest_can.estimators.discretise import Sym3, is_covariance, propagate, sym_to_rows
+from roadest_can.physics.params import VehicleParams
+
+logger = logging.getLogger(__name__)
+
+PAPER_SAMPLE_S = 1e-3  #: K_I is defined per this sample period (the paper's 1 kHz)
+
+
+class PiEkf:
+    """The PI-EKF (module doc); built by :func:`roadest_can.estimators.config.make_estimator`."""
+
+    name = "pi_ekf"
+
+    def __init__(
+        self,
+        params: VehicleParams,
+        *,
+        noise_variance: float,
+        k_i: float,
+        q_c: tuple[float, float, float],
+        p0: tuple[float, float, float],
+        theta0: float,
+        theta_bounds: tuple[float, float],
+        sensitivity: str = "signed",
+        paper_sign: float = -1.0,
+        psi_min: float = 1e-4,
+        observability_threshold: float = 0.3,
+        q_theta: float = 0.05,
+        theta_std_ref: float = 0.2,
+        observability_tau_s: float = 0.2,
+        max_substep_s: float = 1e-3,
+    ) -> None:
+        self.params = params
+        self.noise_variance = noise_variance  #: R, (rad/s)^2
+        self.k_i = k_i  #: integral gain per 1 ms sample, theta per rad/s
+        self.q_c = q_c  #: continuous process noise density (v, omega, z)
+        self.p0 = p0  #: initial variances (v, omega, z)
+        self.theta0 = theta0
+        self.theta_bounds = theta_bounds
+        self.sensitivity = sensitivity
+        self.paper_sign = paper_sign
+        self.psi_min = psi_min  #: rad/s per unit theta: |psi| where d reaches 1/2
+        self.observability_threshold = observability_threshold  #: rad/s^2 per unit theta
+        self.q_theta = q_theta  #: 1/s, random-walk density of theta in its variance recursion
+        self.theta_std_ref = theta_std_ref
+        self.observability_tau_s = observability_tau_s
+        self.max_substep_s = max_substep_s
+        self.divergence_resets = 0  #: times the filter had to reset a non-finite / non-PSD state
+        self.reset(0.0, 0.0)
+
+    # -- interface ---------------------------------------------------------------------------
+    def reset(
+        self, t_s: float, omega_rad_s: float, theta: float | None = None, v_m_s: float | None = None
+    ) -> None:
+        t = finite("reset: t_s", t_s)
+        w = finite("reset: omega_rad_s", omega_rad_s)
+        th = self.theta0 if theta is None else finite("reset: theta", theta)
+        v = self.params.r * w if v_m_s is None else finite("reset: v_m_s", v_m_s)
+        lo, hi = self.theta_bounds
+        self._t = t
+        self._t_meas = t
+        self._x = (v, w, 0.0)
+        self._P: Sym3 = (self.p0[0], 0.0, 0.0, self.p0[1], 0.0, self.p0[2])
+        self._W = (0.0, 0.0, 0.0)  # d x / d theta
+        self._G = (0.0, 0.0, 0.0)  # d f / d theta at the current estimate
+        self._theta = min(max(th, lo), hi)
+        self._theta_var = (0.5 * (hi - lo)) ** 2
+        self._u = 0.0
+        self._innovation = 0.0
+        self._observable = False
+        self._obs_level = 0.0
+
+    def predict(self, t_s: float, torque_nm: float) -> None:
+        t, dt = step_to("predict", t_s, self._t)
+        u = finite("predict: torque_nm", torque_nm)
+        self._u = u
+        self._advance(t, dt)
+
+    def update(self, t_s: float, omega_rad_s: float) -> None:
+        t, dt = step_to("update", t_s, self._t)
+        y = finite("update: omega_rad_s", omega_rad_s)
+        if dt > 0.0:
+            self._advance(t, dt)
+        v, w, z = self._x
+        p00, p01, p02, p11, p12, p22 = self._P
+        s0, s1, s2 = self._W
+        e = y - w
+        S = p11 + self.noise_variance
+        k0, k1, k2 = p01 / S, p11 / S, p12 / S
+        # Joseph form (I-KH)P(I-KH)^T + K R K^T with H = [0,1,0], a = P H^T:
+        # P - K a^T - a K^T + S K K^T; written out it keeps P symmetric and PSD.
+        a0, a1, a2 = p01, p11, p12
+        P = (
+            p00 - 2.0 * k0 * a0 + S * k0 * k0,
+            p01 - k0 * a1 - a0 * k1 + S * k0 * k1,
+            p02 - k0 * a2 - a0 * k2 + S * k0 * k2,
+            p11 - 2.0 * k1 * a1 + S * k1 * k1,
+            p12 - k1 * a2 - a1 * k2 + S * k1 * k2,
+            p22 - 2.0 * k2 * a2 + S * k2 * k2,
+        )
+        x = (v + k0 * e, w + k1 * e, z + k2 * e)
+        psi = s1  # d omega_prior / d theta
+        # integral term, eq. (19)
+        dt_meas = t - self._t_meas
+        scale = self.k_i * dt_meas / PAPER_SAMPLE_S
+        strength = abs(self._G[1])  # |d omega'/d theta|, rad/s^2 per unit theta
+        if self.sensitivity == "paper":
+            d = self.paper_sign
+            observable = True
+        else:
+            observable = strength >= self.observability_threshold
+            d = psi / (abs(psi) + self.psi_min) if observable else 0.0
+        gain = scale * d
+        lo, hi = self.theta_bounds
+        theta = min(max(self._theta + gain * e, lo), hi)
+        var = (1.0 - gain * psi) ** 2 * self._theta_var + gain * gain * S
+        self._theta_var = min(var, (hi - lo) ** 2)
+        # sensitivity of the posterior: the correction K e also depends on theta through e
+        W = (s0 - k0 * psi, s1 - k1 * psi, s2 - k2 * psi)
+        self._innovation = e
+        self._t_meas = t
+        self._observable = observable
+        alpha = 1.0 - math.exp(-dt_meas / self.observability_tau_s)
+        self._obs_level += alpha * ((1.0 if observable else 0.0) - self._obs_level)
+        if not (is_covariance(P) and all(math.isfinite(q) for q in x + W) and math.isfinite(theta)):
+            self._diverged(y)
+            return
+        self._x, self._P, self._W, self._theta = x, P, W, theta
+
+    # -- internals ---------------------------------------------------------------------------
+    def _advance(self, t: float, dt: float) -> None:
+        x, P, W, G = propagate(
+            self._x, self._P, self._W, self._u, self._theta, dt, self.q_c, self.params,
+            self.max_substep_s,
+        )  # fmt: skip
+        self._t = t
+        self._theta_var = min(
+            self._theta_var + self.q_theta * dt, (self.theta_bounds[1] - self.theta_bounds[0]) ** 2
+        )
+        if not (is_covariance(P) and all(math.isfinite(q) for q in x + W)):
+            self._diverged(self._x[1])
+            return
+        self._x, self._P, self._W, self._G = x, P, W, G
+
+    def _diverged(self, omega_rad_s: float) -> None:
+        """Reset state and covariance to a sane prior around the measurement; keep theta."""
+        self.divergence_resets += 1
+        logger.warning(
+            "%s: non-finite or non-PSD state at t=%.6f s, reset #%d",
+            self.name, self._t, self.divergence_resets,
+        )  # fmt: skip
+        w = omega_rad_s if math.isfinite(omega_rad_s) else 0.0
+        self._x = (self.params.r * w, w, 0.0)
+        self._P = (self.p0[0], 0.0, 0.0, self.p0[1], 0.0, self.p0[2])
+        self._W = (0.0, 0.0, 0.0)
+
+    # -- read-only view ----------------------------------------------------------------------
+    @property
+    def t_s(self) -> float:
+        return self._t
+
+    @property
+    def x(self) -> np.ndarray:
+        return np.array(self._x)
+
+    @property
+    def P(self) -> np.ndarray:
+        return np.array(sym_to_rows(self._P))
+
+    @property
+    def theta(self) -> float:
+        return self._theta
+
+    @property
+    def theta_std(self) -> float:
+        return math.sqrt(self._theta_var)
+
+    @property
+    def innovation(self) -> float:
+        return self._innovation
+
+    @property
+    def observable(self) -> bool:
+        return self._observable
+
+    @property
+    def confidence(self) -> float:
+        ref2 = self.theta_std_ref * self.theta_std_ref
+        return self._obs_level * ref2 / (ref2 + self._theta_var)
+
+    def snapshot(self) -> dict[str, Any]:
+        return {
+            "kind": self.name,
+            "t_s": self._t,
+            "t_meas_s": self._t_meas,
+            "x": list(self._x),
+            "P": sym_to_rows(self._P),
+            "theta": self._theta,
+            "theta_var": self._theta_var,
+            "sensitivity_dx_dtheta": list(self._W),
+            "torque_nm": self._u,
+            "observability_level": self._obs_level,
+        }
+
+    def restore(self, snapshot: dict[str, Any]) -> None:
+        check_kind(snapshot, self.name)
+        x = snapshot_field(snapshot, "x", (3,))
+        P = snapshot_field(snapshot, "P", (3, 3))
+        W = snapshot_field(snapshot, "sensitivity_dx_dtheta", (3,))
+        scalars = {
+            k: float(snapshot_field(snapshot, k, ()))
+            for k in ("t_s", "t_meas_s", "theta", "theta_var", "torque_nm", "observability_level")
+        }
+        if not np.allclose(P, P.T, rtol=1e-9, atol=1e-15):
+            raise InvalidInputError("snapshot: 'P' is not symmetric")
+        sym: Sym3 = (P[0, 0], P[0, 1], P[0, 2], P[1, 1], P[1, 2], P[2, 2])
+        sym = tuple(float(q) for q in sym)  # type: ignore[assignment]
+        if not is_covariance(sym):
+            raise InvalidInputError("snapshot: 'P' is not positive definite")
+        lo, hi = self.theta_bounds
+        if not lo <= scalars["theta"] <= hi:
+            raise InvalidInputError(f"snapshot: theta {scalars['theta']} outside [{lo}, {hi}]")
+        if scalars["theta_var"] < 0 or not 0.0 <= scalars["observability_level"] <= 1.0:
+            raise InvalidInputError("snapshot: theta_var or observability_level out of range")
+        self._x = tuple(float(q) for q in x)  # type: ignore[assignment]
+        self._P = sym
+        self._W = tuple(float(q) for q in W)  # type: ignore[assignment]
+        self._t, self._t_meas = scalars["t_s"], scalars["t_meas_s"]
+        self._theta, self._theta_var = scalars["theta"], scalars["theta_var"]
+        self._u, self._obs_level = scalars["torque_nm"], scalars["observability_level"]
+        self._G = (0.0, 0.0, 0.0)
+        self._observable = False
