@@ -9,8 +9,9 @@ analysis window is the constant-theta segment that follows the step, from ``step
 the next change of the true theta (or the end of the run). The band is ``tolerance`` times the
 true theta just after the step (5 % by default). The settling time is ``t* - step_time_s`` for the
 first sample time ``t*`` in the window from which ``|theta_hat - theta|`` stays within the band up
-to the end of the window; ``None`` if it never settles in the window or if there is no step at
-``step_time_s``.
+to the end of the window, provided at least ``min_hold_s`` of the window is left after ``t*``
+(settling on the window's last few samples says nothing); ``None`` if it never settles in the
+window that way or if there is no step at ``step_time_s``.
 """
 
 from __future__ import annotations
@@ -67,6 +68,7 @@ def settling_time_s(
     *,
     step_time_s: float = 2.0,
     tolerance: float = 0.05,
+    min_hold_s: float = 0.1,
 ) -> float | None:
     """Time after the step at ``step_time_s`` until ``theta_hat`` stays in the band (module doc)."""
     if not 0.0 < tolerance < 1.0:
@@ -88,12 +90,10 @@ def settling_time_s(
         window = after[: changed[0]]
     band = tolerance * abs(theta_after)
     outside = np.nonzero(np.abs(est[window] - truth[window]) > band)[0]
-    if outside.size == 0:
-        return float(t[window[0]] - step_time_s)
-    last_out = outside[-1]
-    if last_out == window.size - 1:
+    first_in = 0 if outside.size == 0 else int(outside[-1]) + 1
+    if first_in >= window.size or t[window[-1]] - t[window[first_in]] < min_hold_s:
         return None
-    return float(t[window[last_out + 1]] - step_time_s)
+    return float(t[window[first_in]] - step_time_s)
 
 
 @dataclass(frozen=True)

@@ -89,6 +89,10 @@ def test_settling_time_is_none_when_never_settled_or_no_step() -> None:
     est = theta.copy()
     est[(t > 3.99) & (t <= 4.0)] += 0.5  # the last samples of the window are outside
     assert settling_time_s(t, theta, est) is None
+    est = theta.copy()
+    est[(t > 2.0) & (t < 3.95)] += 0.5  # in the band only for the last 50 ms: not settled
+    assert settling_time_s(t, theta, est) is None
+    assert settling_time_s(t, theta, est, min_hold_s=0.01) == pytest.approx(1.95)
     flat = np.ones_like(t)
     assert settling_time_s(t, flat, flat) is None
 
