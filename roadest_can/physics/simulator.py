@@ -230,17 +230,18 @@ class WheelPlant:
         brake = -u if u < 0.0 else 0.0
         drive = u if u > 0.0 else 0.0
         remaining = h
+        if not self._locked and brake > 0.0 and self._w == 0.0:
+            self._locked = True  # a braked wheel at rest: the hold test below decides
         for _ in range(_MAX_EVENTS_PER_SUBSTEP):
             if remaining <= 0.0:
                 return
             v, w, z = self._v, self._w, self._z
-            if not self._locked and brake > 0.0 and w == 0.0:
-                self._locked = True
             if self._locked:
                 torque = drive + _rates_locked(v, z, theta, k)[2]
                 if abs(torque) > brake:
                     self._locked = False  # the tyre (or the drive) breaks the wheel free
                     self._direction = 1.0 if torque > 0.0 else -1.0
+                    log.debug("wheel released at t = %.6f s", self._t_s)
                     continue
                 v1, z1 = _rk4_locked(v, z, remaining, theta, k)
                 if abs(drive + _rates_locked(v1, z1, theta, k)[2]) <= brake:
