@@ -1,0 +1,34 @@
+# roadest-can gateway configuration (roadest_can/gateway/config.py documents every key).
+# Installed to /etc/roadest-can/gateway.yaml by `roadest-can install-systemd`; reloaded on SIGHUP.
+
+bus:
+  interface: socketcan        # python-can interface: socketcan on a vehicle, virtual in tests
+  channel: vcan0              # can0 on a vehicle; --bus socketcan:can0 overrides
+  fd: false                   # open the socket CAN FD capable
+  receive_queue: 8192         # frames buffered between the receive thread and the loop
+  reconnect_initial_s: 0.1    # backoff when the bus goes away, doubling up to:
+  reconnect_max_s: 5.0
+
+loop:
+  rate_hz: 1000               # estimator loop; inputs may come slower (100 Hz works)
+  stats_interval_s: 10        # one-line stats log
+
+outputs:
+  road_estimate_period_s: 0.010      # RoadEstimate, GenMsgCycleTime 10 ms
+  estimator_status_period_s: 0.100   # EstimatorStatus, GenMsgCycleTime 100 ms
+  converged_theta_std: 0.05          # status CONVERGING while theta_std is above
+
+state:
+  file: null                  # default $STATE_DIRECTORY/theta-state.json under systemd
+  save_interval_s: 5
+
+vehicle: null                 # vehicle parameter YAML; default configs/vehicle.yaml
+
+estimator:                    # roadest_can/estimators/config.py
+  kind: pi_ekf
+  noise_variance: 0.1         # R of the wheel-speed measurement, (rad/s)^2; K_I from configs/ki_table.yaml
+
+inputs:                       # roadest_can/gateway/inputs.py
+  signal_map: null            # another vehicle's DBC: see configs/signal_maps/
+  freshness:
+    timeout_factor: 10        # an input is stale after 10 of its periods (learned from traffic)

@@ -1,0 +1,117 @@
+"""The virtual ECU's traffic: the plant integrated step by step, its frames in time order.
+
+One generator serves both modes: the real-time player sends each frame at its time, the log
+writer writes them as fast as it can. The plant advances on a fixed base step (the scenario's
+sample period, at most 1 ms) with the scenario's torque and theta held over each step (the same
+zero-order hold as :func:`roadest_can.physics.simulator.simulate`); WheelSpeed (with the
+scenario's measurement noise), WheelTorque and SimTruth go out at their own rates, on the first
+base step at or after they are due.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+import can
+import numpy as np
+
+from roadest_can.ecu.faults import FaultConfig, FaultInjector
+from roadest_can.physics.params import VehicleParams
+from roadest_can.physics.scenario import Scenario
+from roadest_can.physics.simulator import WheelPlant
+from roadest_can.protocol.codec import Encoder
+
+WHEEL_SPEED_ID = 0x100
+WHEEL_TORQUE_ID = 0x101
+SIM_TRUTH_ID = 0x7F0
+OUR_IDS = {WHEEL_SPEED_ID, WHEEL_TORQUE_ID, 0x300, 0x301, SIM_TRUTH_ID}
+
+
+@dataclass(frozen=True)
+class TrafficConfig:
+    input_rate_hz: float | None = None  #: WheelSpeed/WheelTorque rate (None: the scenario's)
+    truth_rate_hz: float = 100.0  #: SimTruth rate (GenMsgCycleTime 10 ms)
+    start_time_s: float = 0.0  #: timestamp of t = 0 (logs); real time adds the wall clock
+    channel: str = "vcan0"
+
+
+class _Stream:
+    """A periodic output: due at ``k * period`` (to within a base step)."""
+
+    def __init__(self, period_s: float) -> None:
+        self.period_s = period_s
+        self.next_s = 0.0
+
+    def due(self, t_s: float, tolerance_s: float) -> bool:
+        if t_s + tolerance_s < self.next_s:
+            return False
+        self.next_s += self.period_s
+        if self.next_s <= t_s:  # never fall behind by more than one period
+            self.next_s = t_s + self.period_s
+        return True
+
+
+def generate(
+    scenario: Scenario,
+    params: VehicleParams,
+    traffic: TrafficConfig | None = None,
+    faults: FaultConfig | None = None,
+    injector: FaultInjector | None = None,
+) -> Iterator[can.Message]:
+    """All frames of a scenario run, in time order (timestamps from ``start_time_s``)."""
+    traffic = traffic or TrafficConfig()
+    injector = injector or FaultInjector(faults or FaultConfig())
+    encoder = Encoder()
+    rate = traffic.input_rate_hz or scenario.rate_hz
+    base_dt = 1.0 / max(scenario.rate_hz, rate, 1000.0)
+    n_steps = int(math.floor(scenario.duration_s / base_dt + 1e-9))
+    v0, w0, z0 = scenario.initial_state(params)
+    plant = WheelPlant(params, v0, w0, z0, theta0=scenario.theta_at(0.0))
+    rng = np.random.default_rng(scenario.seed)
+    noise_std = math.sqrt(scenario.noise_variance)
+    speed, torque, truth = (
+        _Stream(1.0 / rate),
+        _Stream(1.0 / rate),
+        _Stream(1.0 / traffic.truth_rate_hz),
+    )
+    tol = 0.5 * base_dt
+    t0 = traffic.start_time_s
+    chan = traffic.channel
+    frozen_omega: float | None = None
+    for k in range(n_steps + 1):
+        t = k * base_dt
+        stamp = t0 + t
+        v, omega, z = plant.state
+        u = scenario.torque_at(t)
+        theta = scenario.theta_at(t)
+        if torque.due(t, tol):
+            msg = encoder.wheel_torque(stamp, u)
+            data = injector.apply(WHEEL_TORQUE_ID, msg.data)
+            if data is not None:
+                yield _frame(stamp, WHEEL_TORQUE_ID, data, chan)
+        if speed.due(t, tol):
+            y = omega + noise_std * rng.standard_normal() if noise_std else omega
+            if injector.frozen(t):
+                frozen_omega = y if frozen_omega is None else frozen_omega
+                y = frozen_omega
+                injector.counts.frozen += 1
+            msg = encoder.wheel_speed(stamp, y)
+            data = injector.apply(WHEEL_SPEED_ID, msg.data)
+            if data is not None:
+                yield _frame(stamp, WHEEL_SPEED_ID, data, chan)
+        if truth.due(t, tol):
+            msg = encoder.sim_truth(stamp, theta, v, z)
+            msg.channel = chan
+            yield msg
+        for frame_id, payload in injector.foreign_frames(base_dt, OUR_IDS):
+            yield _frame(stamp, frame_id, payload, chan)
+        if k < n_steps:
+            plant.advance(base_dt, u, theta)
+
+
+def _frame(t_s: float, frame_id: int, data: bytes | bytearray, channel: str) -> can.Message:
+    return can.Message(
+        timestamp=t_s, arbitration_id=frame_id, is_extended_id=False, data=data, channel=channel
+    )

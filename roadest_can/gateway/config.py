@@ -1,0 +1,125 @@
+"""The gateway's typed configuration (``configs/gateway.yaml``), validated once at start.
+
+Sections map one to one onto dataclasses; the ``estimator`` and ``inputs`` sections are handed
+to the estimator and protocol packages, which validate them with the same file/key/problem errors.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from roadest_can.errors import ConfigError
+from roadest_can.resources import config_path
+from roadest_can.systemd.status_file import status_path
+from roadest_can.typed_config import build, load_yaml
+
+
+@dataclass(frozen=True)
+class BusConfig:
+    interface: str = "socketcan"  #: python-can interface name (socketcan, virtual, ...)
+    channel: str = "vcan0"
+    fd: bool = False  #: open the bus CAN FD capable (our frames stay classic unless outputs.fd)
+    bitrate: int | None = None  #: only for interfaces that set it themselves (not socketcan)
+    receive_queue: int = 8192  #: frames buffered between the receive thread and the loop
+    send_timeout_s: float = 0.0  #: never wait for the bus when sending
+    reconnect_initial_s: float = 0.1
+    reconnect_max_s: float = 5.0
+
+    def __post_init__(self) -> None:
+        if self.receive_queue < 16:
+            raise ConfigError("gateway config", "bus.receive_queue", "must be >= 16")
+        if not 0 < self.reconnect_initial_s <= self.reconnect_max_s:
+            raise ConfigError(
+                "gateway config", "bus.reconnect_initial_s", "must be > 0 and <= reconnect_max_s"
+            )
+
+
+@dataclass(frozen=True)
+class LoopConfig:
+    rate_hz: float = 1000.0  #: estimator loop rate
+    stats_interval_s: float = 10.0  #: one-line stats log period (0: never)
+    startup_timeout_s: float = 30.0  #: how long to wait for the bus before READY=1 anyway
+
+    def __post_init__(self) -> None:
+        if not 1.0 <= self.rate_hz <= 10_000.0:
+            raise ConfigError("gateway config", "loop.rate_hz", "must be within 1..10000 Hz")
+        if self.stats_interval_s < 0:
+            raise ConfigError("gateway config", "loop.stats_interval_s", "must be >= 0")
+
+
+@dataclass(frozen=True)
+class OutputConfig:
+    road_estimate_period_s: float = 0.010  #: GenMsgCycleTime of RoadEstimate
+    estimator_status_period_s: float = 0.100  #: GenMsgCycleTime of EstimatorStatus
+    fd: bool = False  #: send our frames as CAN FD (the bus must be fd too)
+    converged_theta_std: float = 0.05  #: status CONVERGING while theta_std is above this
+
+    def __post_init__(self) -> None:
+        for name in ("road_estimate_period_s", "estimator_status_period_s"):
+            if not getattr(self, name) > 0:
+                raise ConfigError("gateway config", f"outputs.{name}", "must be > 0")
+
+
+@dataclass(frozen=True)
+class StateConfig:
+    #: theta state file; default: $STATE_DIRECTORY/theta-state.json (systemd), else none
+    file: str | None = None
+    save_interval_s: float = 5.0  #: also saved periodically, so kill -9 loses at most this
+    #: small JSON the health check reads; default: $ROADEST_CAN_STATUS_FILE, $RUNTIME_DIRECTORY/
+    #: status.json, $STATE_DIRECTORY/status.json, else /run/roadest-can/status.json
+    status_file: str | None = None
+    status_interval_s: float = 1.0
+
+
+@dataclass(frozen=True)
+class GatewayConfig:
+    bus: BusConfig = field(default_factory=BusConfig)
+    loop: LoopConfig = field(default_factory=LoopConfig)
+    outputs: OutputConfig = field(default_factory=OutputConfig)
+    state: StateConfig = field(default_factory=StateConfig)
+    vehicle: str | None = None  #: vehicle parameter YAML (default: configs/vehicle.yaml)
+    estimator: dict[str, Any] = field(default_factory=dict)  #: EstimatorConfig mapping
+    inputs: dict[str, Any] = field(default_factory=dict)  #: protocol input mapping
+    source: str = "<defaults>"  #: where it was loaded from (for messages)
+
+    def with_bus(self, spec: str) -> GatewayConfig:
+        """Override the bus with ``INTERFACE:CHANNEL`` (``socketcan:vcan0``, ``virtual:demo``)."""
+        interface, sep, channel = spec.partition(":")
+        if not sep or not interface or not channel:
+            raise ConfigError("--bus", spec, "expected INTERFACE:CHANNEL, e.g. socketcan:vcan0")
+        return dataclasses.replace(
+            self, bus=dataclasses.replace(self.bus, interface=interface, channel=channel)
+        )
+
+    def state_file(self) -> Path | None:
+        if self.state.file:
+            return Path(os.path.expandvars(self.state.file))
+        directory = os.environ.get("STATE_DIRECTORY")
+        return Path(directory.split(":")[0]) / "theta-state.json" if directory else None
+
+    def status_file(self) -> Path:
+        """The file ``roadest-can health`` reads: from the config, else systemd's default."""
+        if self.state.status_file:
+            return Path(os.path.expandvars(self.state.status_file))
+        return status_path()
+
+
+def default_config_path() -> Path:
+    return config_path("gateway.yaml")
+
+
+def load_gateway_config(path: str | Path | None = None) -> GatewayConfig:
+    """Load and validate a gateway YAML (default ``configs/gateway.yaml``)."""
+    path = Path(path) if path is not None else default_config_path()
+    mapping = load_yaml(path)
+    if mapping is None:
+        mapping = {}
+    if not isinstance(mapping, dict):
+        raise ConfigError(path, "<top level>", "expected a mapping of sections")
+    mapping = dict(mapping, source=str(path))
+    config = build(GatewayConfig, mapping, path)
+    return config

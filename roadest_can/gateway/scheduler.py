@@ -1,0 +1,91 @@
+"""Fixed-rate deadlines (``next += period``) and the measurement of how late each tick ran.
+
+The scheduler is the only place in the gateway that reads the clock; it hands the tick's time to
+everything else. Deadlines are absolute, so a late tick does not shift the ones after it (no drift,
+as python-can's periodic sender does it); a tick that is a whole period or more late counts as an
+overrun and the schedule skips ahead instead of bursting to catch up.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class LatenessSummary:
+    """Lateness of ticks after their deadline, over the recent window [s]."""
+
+    ticks: int
+    overruns: int
+    p50_s: float
+    p99_s: float
+    max_s: float
+
+
+class LatenessStats:
+    """Counts ticks and overruns; keeps the last ``window`` lateness values for percentiles."""
+
+    def __init__(self, window: int = 10_000) -> None:
+        self.ticks = 0
+        self.overruns = 0
+        self.max_s = 0.0
+        self._recent: deque[float] = deque(maxlen=window)
+
+    def record(self, lateness_s: float, overrun: bool) -> None:
+        self.ticks += 1
+        self.overruns += overrun
+        self.max_s = max(self.max_s, lateness_s)
+        self._recent.append(lateness_s)
+
+    def summary(self) -> LatenessSummary:
+        if not self._recent:
+            return LatenessSummary(self.ticks, self.overruns, 0.0, 0.0, self.max_s)
+        p50, p99 = np.percentile(np.fromiter(self._recent, float), [50, 99])
+        return LatenessSummary(self.ticks, self.overruns, float(p50), float(p99), self.max_s)
+
+
+class DeadlineScheduler:
+    """Waits for absolute deadlines ``t0 + k*period`` on a monotonic clock.
+
+    ``clock`` and ``sleep`` are injectable so tests can drive it without real time.
+    """
+
+    def __init__(
+        self,
+        period_s: float,
+        clock: Callable[[], float] = time.monotonic,
+        sleep: Callable[[float], None] = time.sleep,
+    ) -> None:
+        if not period_s > 0:
+            raise ValueError(f"period must be > 0 s, got {period_s}")
+        self.period_s = period_s
+        self._clock = clock
+        self._sleep = sleep
+        self.next_s = clock() + period_s
+        self.stats = LatenessStats()
+
+    def wait(self, should_stop: Callable[[], bool] | None = None) -> float:
+        """Sleep until the next deadline; return the clock reading at wake-up.
+
+        ``should_stop`` is polled while sleeping at most every 50 ms (long periods stay
+        interruptible by signals).
+        """
+        while True:
+            remaining = self.next_s - self._clock()
+            if remaining <= 0 or (should_stop is not None and should_stop()):
+                break
+            self._sleep(min(remaining, 0.05))
+        now = self._clock()
+        lateness = now - self.next_s
+        overrun = lateness >= self.period_s
+        self.stats.record(max(lateness, 0.0), overrun)
+        self.next_s += self.period_s
+        if overrun:  # skip the missed deadlines instead of running them back to back
+            missed = int(lateness // self.period_s)
+            self.next_s += missed * self.period_s
+        return now
