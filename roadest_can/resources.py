@@ -45,7 +45,9 @@ def config_path(name: str) -> Path:
 def scenario_path(name_or_path: str | os.PathLike[str]) -> Path:
     """A scenario given as a path, or by name (``"paper"``) from ``configs/scenarios/``."""
     path = Path(name_or_path)
-    if path.suffix in (".yaml", ".yml") and path.exists():
+    if path.suffix in (".yaml", ".yml"):
+        if not path.exists():
+            raise ConfigError(path, "scenario", "file not found")
         return path
     return data_path(Path("configs") / "scenarios" / f"{path.stem}.yaml")
 

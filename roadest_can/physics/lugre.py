@@ -76,7 +76,9 @@ def tyre_force(v: float, omega: float, z: float, theta: float, p: VehicleParams)
     return derivatives(v, omega, z, 0.0, theta, p)[0] * p.m
 
 
-def linearise(v: float, omega: float, z: float, u: float, theta: float, p: VehicleParams) -> Linearisation:
+def linearise(
+    v: float, omega: float, z: float, u: float, theta: float, p: VehicleParams
+) -> Linearisation:
     """``f`` and its analytic Jacobians ``df/dx`` (3x3) and ``df/dtheta`` (3)."""
     eps_v = p.abs_eps_m_s
     vr = p.r * omega - v

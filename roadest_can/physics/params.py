@@ -40,7 +40,9 @@ class VehicleParams:
             value = getattr(self, field.name)
             if field.type in ("float", float):
                 if not isinstance(value, (int, float)) or isinstance(value, bool):
-                    raise ConfigError("vehicle params", field.name, f"expected a number, got {value!r}")
+                    raise ConfigError(
+                        "vehicle params", field.name, f"expected a number, got {value!r}"
+                    )
                 if not math.isfinite(value):
                     raise ConfigError("vehicle params", field.name, f"not finite: {value!r}")
         positive = ("sigma0", "sigma1", "mu_c", "mu_s", "v_s", "L", "r", "m", "J", "Fn", "kappa")

@@ -1,0 +1,97 @@
+"""``roadest-can ecu``: the virtual ECU (simulated wheel) on a bus in real time, or into a log."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import signal
+import threading
+
+import can
+
+from roadest_can.ecu.faults import FaultConfig, FaultInjector
+from roadest_can.ecu.player import play_realtime, write_log
+from roadest_can.ecu.traffic import TrafficConfig, generate
+from roadest_can.errors import BusError, ConfigError
+from roadest_can.physics.params import load_vehicle_params
+from roadest_can.physics.scenario import load_scenario
+
+log = logging.getLogger(__name__)
+
+
+def add_subparser(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "ecu", help="virtual ECU: play a scenario's wheel frames onto a bus or into a candump log",
+        description=__doc__,
+    )  # fmt: skip
+    parser.add_argument("--scenario", default="paper", help="scenario name or YAML path")
+    parser.add_argument("--bus", default="socketcan:vcan0", help="INTERFACE:CHANNEL (real time)")
+    parser.add_argument("--log", metavar="OUT.log", help="write a candump -L log instead, fast")
+    parser.add_argument("--vehicle", help="vehicle parameter YAML (default configs/vehicle.yaml)")
+    parser.add_argument("--rate", type=float, metavar="HZ", help="input frame rate (lower it)")
+    parser.add_argument("--noise-variance", type=float, metavar="R", help="override the scenario R")
+    parser.add_argument("--seed", type=int, help="override the scenario's noise seed")
+    parser.add_argument("--start-time", type=float, default=0.0, help="first timestamp of --log")
+    parser.add_argument("--channel", default=None, help="channel name written into --log")
+    faults = parser.add_argument_group("fault injection (fractions of input frames)")
+    faults.add_argument("--drop", type=float, default=0.0)
+    faults.add_argument("--corrupt-crc", type=float, default=0.0)
+    faults.add_argument("--skip-counter", type=float, default=0.0)
+    faults.add_argument("--repeat-counter", type=float, default=0.0)
+    faults.add_argument("--freeze-omega", nargs=2, type=float, metavar=("FROM_S", "UNTIL_S"))
+    faults.add_argument("--foreign-load", type=float, default=0.0, metavar="FPS",
+                        help="foreign frames per second")  # fmt: skip
+    faults.add_argument("--fault-seed", type=int, default=FaultConfig.seed)
+    parser.set_defaults(func=run)
+
+
+def _split_bus(spec: str) -> tuple[str, str]:
+    interface, sep, channel = spec.partition(":")
+    if not sep or not interface or not channel:
+        raise ConfigError("--bus", spec, "expected INTERFACE:CHANNEL, e.g. socketcan:vcan0")
+    return interface, channel
+
+
+def run(args: argparse.Namespace) -> int:
+    scenario = load_scenario(args.scenario)
+    overrides = {}
+    if args.noise_variance is not None:
+        overrides["noise_variance"] = args.noise_variance
+    if args.seed is not None:
+        overrides["seed"] = args.seed
+    if overrides:
+        scenario = scenario.replace(**overrides)
+    params = load_vehicle_params(args.vehicle)
+    freeze = args.freeze_omega or (None, None)
+    faults = FaultConfig(
+        drop_fraction=args.drop, corrupt_crc_fraction=args.corrupt_crc,
+        skip_counter_fraction=args.skip_counter, repeat_counter_fraction=args.repeat_counter,
+        freeze_omega_from_s=freeze[0], freeze_omega_until_s=freeze[1],
+        foreign_load_fps=args.foreign_load, seed=args.fault_seed,
+    )  # fmt: skip
+    injector = FaultInjector(faults)
+    interface, channel = _split_bus(args.bus)
+    traffic = TrafficConfig(input_rate_hz=args.rate, start_time_s=args.start_time,
+                            channel=args.channel or channel)  # fmt: skip
+    frames = generate(scenario, params, traffic, injector=injector)
+    if args.log:
+        count = write_log(frames, args.log, traffic.channel)
+        log.info("wrote %d frames of %s to %s (faults: %s)", count, scenario.name, args.log,
+                 injector.counts)  # fmt: skip
+        return 0
+    try:
+        bus = can.Bus(interface=interface, channel=channel)
+    except (can.CanError, OSError, ValueError) as exc:
+        raise BusError(f"cannot open {args.bus}: {exc}") from None
+    stop = threading.Event()
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    signal.signal(signal.SIGINT, lambda *_: stop.set())
+    try:
+        log.info(
+            "virtual ECU playing %s on %s (%.1f s)", scenario.name, args.bus, scenario.duration_s
+        )
+        counts = play_realtime(frames, bus, stop)
+    finally:
+        bus.shutdown()
+    log.info("virtual ECU done: %s; faults: %s", counts, injector.counts)
+    return 0

@@ -1,0 +1,38 @@
+"""``roadest-can replay``: the gateway over a recorded CAN log, deterministic and fast."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+
+from roadest_can.gateway.daemon import config_for
+from roadest_can.replay import replay, stderr_progress
+
+log = logging.getLogger(__name__)
+
+
+def add_subparser(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "replay", help="run the estimator over a candump log (or any python-can log)",
+        description=__doc__,
+    )  # fmt: skip
+    parser.add_argument("log", metavar="IN.log", help="candump -L log (or .asc/.blf/.trc ...)")
+    parser.add_argument("--out", required=True, metavar="OUT.log", help="candump log of estimates")
+    parser.add_argument("--config", help="gateway YAML (default configs/gateway.yaml)")
+    parser.add_argument("--csv", metavar="EST.csv", help="also write the estimates as CSV")
+    parser.add_argument("--merge", action="store_true", help="write the input frames to OUT too")
+    parser.add_argument("--quiet", action="store_true", help="no progress or summary")
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    config, _ = config_for(args.config, None)
+    progress = stderr_progress if sys.stderr.isatty() and not args.quiet else None
+    report = replay(args.log, args.out, config, csv_path=args.csv, merge=args.merge,
+                    progress=progress)  # fmt: skip
+    if progress is not None:
+        print(file=sys.stderr)
+    if not args.quiet:
+        print(report.summary(), file=sys.stderr)
+    return 0
