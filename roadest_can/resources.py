@@ -1,8 +1,9 @@
 """Where the project's data files live: the DBC, the vehicle parameters, scenarios, K_I table.
 
 The canonical files are in the checkout (``dbc/`` and ``configs/``). An installed copy that is not
-a checkout (a wheel in a container) finds them through ``ROADEST_CAN_DATA``, a directory with the same
-``dbc/`` and ``configs/`` layout (the Dockerfile copies them to ``/usr/share/roadest-can``).
+a checkout (a wheel in a container) finds them through ``ROADEST_CAN_DATA``, a directory with
+the same ``dbc/`` and ``configs/`` layout (the Dockerfile copies them to
+``/usr/share/roadest-can``).
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ def data_root() -> Path:
         if (root / "configs").is_dir():
             return root
     raise ConfigError(
-        ENV_VAR, "data directory", f"no dbc/ and configs/ under any of {[str(c) for c in candidates]}"
+        ENV_VAR, "data directory", f"no configs/ under any of {[str(c) for c in candidates]}"
     )
 
 

@@ -1,7 +1,8 @@
 """The one-wheel LuGre model with Deur's kappa term, eq. (3)-(7) of Matusko et al. (2003).
 
 State ``x = (v, omega, z)``: vehicle speed [m/s], wheel angular speed [rad/s], bristle deflection
-[m]; input ``u``: wheel torque [N m] (negative brakes); ``theta``: road condition (1 dry ... 2.5 ice).
+[m]; input ``u``: wheel torque [N m] (negative brakes); ``theta``: road condition
+(1 dry ... 2.5 ice).
 
     v_r   = r*omega - v                                  relative (slip) speed, < 0 when braking
     g     = mu_c + (mu_s - mu_c) * exp(-sqrt(|v_r| / v_s))                               (5)

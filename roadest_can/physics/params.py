@@ -56,7 +56,7 @@ class VehicleParams:
             raise ConfigError("vehicle params", "mu_s", "must be >= mu_c")
 
     def mu_max(self, theta: float) -> float:
-        """Peak friction coefficient implied by theta: the LuGre steady state peaks at mu_s/theta."""
+        """Peak friction coefficient implied by theta (LuGre's steady state peaks at mu_s/theta)."""
         return self.mu_s / theta
 
     @classmethod
