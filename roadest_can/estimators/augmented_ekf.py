@@ -8,8 +8,9 @@ transition matrix is ``[[Phi, Gamma], [0, 1]]`` with ``Phi = I + hA + h^2/2 A^2`
 ``P_theta,omega / S``: its sign follows the sensitivity by construction and it vanishes where theta
 does not affect omega, so no special handling is needed for traction; at standstill ``P_theta``
 grows by ``q_theta`` and the confidence drops. ``observable`` reports whether
-``|d omega'/d theta|`` is above the configured threshold (informative only: the Kalman gain
-already fades out). Numpy 4x4 algebra: this baseline is not on the benchmarked hot path.
+``|d omega'/d theta|`` is above the configured threshold; below it the theta row of the gain is
+set to zero (a Schmidt-Kalman "consider" update) so that theta is held instead of wandering.
+Numpy 4x4 algebra: this baseline is not on the benchmarked hot path.
 """
 
 from __future__ import annotations
@@ -49,6 +50,7 @@ class AugmentedEkf:
         theta_std_ref: float = 0.2,
         observability_tau_s: float = 0.2,
         max_substep_s: float = 1e-3,
+        reset_hold_s: float = 0.3,
     ) -> None:
         self.params = params
         self.noise_variance = noise_variance  #: R, (rad/s)^2
@@ -60,6 +62,7 @@ class AugmentedEkf:
         self.theta_std_ref = theta_std_ref
         self.observability_tau_s = observability_tau_s
         self.max_substep_s = max_substep_s
+        self.reset_hold_s = reset_hold_s  #: s after a reset with theta held
         self.divergence_resets = 0
         self.reset(0.0, 0.0)
 
@@ -73,6 +76,7 @@ class AugmentedEkf:
         lo, hi = self.theta_bounds
         self._t = t
         self._t_meas = t
+        self._t_reset = t
         self._xa = np.array([v, w, 0.0, min(max(th, lo), hi)])
         self._Pa = self.p0.copy()
         self._u = 0.0
@@ -97,6 +101,11 @@ class AugmentedEkf:
         S = a[1] + self.noise_variance
         self._last_S = float(S)
         K = a / S
+        if not self.observable or t - self._t_reset < self.reset_hold_s:
+            # hold theta (a Schmidt "consider" update): with noise, a tiny but nonzero
+            # P_theta,omega would otherwise let theta random-walk at standstill. The Joseph
+            # form below stays exact for this suboptimal gain.
+            K[3] = 0.0
         # Joseph form with H = e_1: P - K a^T - a K^T + S K K^T (symmetric, PSD for any K)
         Pn = P - np.outer(K, a) - np.outer(a, K) + S * np.outer(K, K)
         xn = self._xa + K * e
@@ -198,6 +207,7 @@ class AugmentedEkf:
             "P_augmented": self._Pa.tolist(),
             "torque_nm": self._u,
             "observability_level": self._obs_level,
+            "t_reset_s": self._t_reset,
         }
 
     def restore(self, snapshot: dict[str, Any]) -> None:
@@ -221,3 +231,4 @@ class AugmentedEkf:
         self._Pa = Pa.copy()
         self._t, self._t_meas = s["t_s"], s["t_meas_s"]
         self._u, self._obs_level = s["torque_nm"], s["observability_level"]
+        self._t_reset = float(snapshot.get("t_reset_s", -math.inf))

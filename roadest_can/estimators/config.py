@@ -56,8 +56,9 @@ class EstimatorConfig:
     theta_bounds: tuple[float, ...] = (0.3, 4.0)  #: theta is clamped to this interval
     q_theta: float = 0.003  #: 1/s, random-walk density of theta (augmented EKF, PI variance)
     p_theta0: float = 0.25  #: initial theta variance (augmented/adaptive EKF)
-    psi_min: float = 1e-3  #: rad/s per theta: |sensitivity| at which the PI direction is 1/2
-    observability_threshold: float = 0.3  #: rad/s^2 per theta: below, theta is held
+    sensitivity_knee: float = 10.0  #: rad/s^2 per theta: |d omega'/d theta| where d = 1/2
+    observability_threshold: float = 0.5  #: rad/s^2 per theta: below, theta is held
+    reset_hold_s: float = 0.3  #: s after a reset with theta held (v = r*omega is a guess)
     theta_std_ref: float = 0.2  #: theta_std at which confidence is halved
     observability_tau_s: float = 0.2  #: s, smoothing of the observability in the confidence
     max_substep_s: float = 1e-3  #: s, longest integration substep
@@ -71,12 +72,18 @@ class EstimatorConfig:
             raise ConfigError(SOURCE, "kind", f"{self.kind!r} is not one of {KINDS}")
         if self.sensitivity not in SENSITIVITIES:
             raise ConfigError(SOURCE, "sensitivity", f"{self.sensitivity!r} not in {SENSITIVITIES}")
-        positive = ("noise_variance", "theta0", "p_theta0", "psi_min", "theta_std_ref")
+        positive = ("noise_variance", "theta0", "p_theta0", "sensitivity_knee", "theta_std_ref")
         positive += ("observability_tau_s", "max_substep_s", "adaptive_window_s")
         for key in positive:
             if not getattr(self, key) > 0:
                 raise ConfigError(SOURCE, key, f"must be > 0, got {getattr(self, key)!r}")
-        for key in ("q_theta", "observability_threshold", "adaptive_gate", "adaptive_q_max"):
+        for key in (
+            "q_theta",
+            "observability_threshold",
+            "reset_hold_s",
+            "adaptive_gate",
+            "adaptive_q_max",
+        ):
             if not getattr(self, key) >= 0:
                 raise ConfigError(SOURCE, key, f"must be >= 0, got {getattr(self, key)!r}")
         if self.K_I is not None and not (math.isfinite(self.K_I) and self.K_I > 0):
@@ -131,13 +138,14 @@ def make_estimator(config: EstimatorConfig, params: VehicleParams) -> Estimator:
         "observability_threshold": c.observability_threshold,
         "theta_std_ref": c.theta_std_ref,
         "max_substep_s": c.max_substep_s,
+        "reset_hold_s": c.reset_hold_s,
     }
     q_c = (c.q_c[0], c.q_c[1], c.q_c[2])
     p0 = (c.p0[0], c.p0[1], c.p0[2])
     if c.kind == "pi_ekf":
         return PiEkf(
             params, noise_variance=c.noise_variance, k_i=c.resolved_k_i(), q_c=q_c, p0=p0,
-            sensitivity=c.sensitivity, paper_sign=c.paper_sign, psi_min=c.psi_min,
+            sensitivity=c.sensitivity, paper_sign=c.paper_sign, sensitivity_knee=c.sensitivity_knee,
             q_theta=c.q_theta, observability_tau_s=c.observability_tau_s, **common,
         )  # fmt: skip
     if c.kind == "passivity":

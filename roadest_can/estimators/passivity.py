@@ -50,6 +50,7 @@ class PassivityObserver:
         theta_std_ref: float = 0.2,
         stat_tau_s: float = 0.5,
         max_substep_s: float = 1e-3,
+        reset_hold_s: float = 0.3,
     ) -> None:
         self.params = params
         self.l_omega = l_omega  #: 1/s, output injection into omega_hat
@@ -62,6 +63,7 @@ class PassivityObserver:
         self.theta_std_ref = theta_std_ref
         self.stat_tau_s = stat_tau_s
         self.max_substep_s = max_substep_s
+        self.reset_hold_s = reset_hold_s  #: s after a reset with theta held
         self.reset(0.0, 0.0)
 
     def reset(
@@ -73,6 +75,7 @@ class PassivityObserver:
         v = self.params.r * w if v_m_s is None else finite("reset: v_m_s", v_m_s)
         lo, hi = self.theta_bounds
         self._t = t
+        self._t_reset = t
         self._s = (v, w, 0.0, min(max(th, lo), hi))  # v, omega, z, theta
         self._y = w
         self._u = 0.0
@@ -81,6 +84,7 @@ class PassivityObserver:
         self._mean = self._s[3]
         self._var = (0.5 * (hi - lo)) ** 2
         self._obs_level = 0.0
+        self._settled = False
 
     def _rhs(self, s: tuple[float, float, float, float], y: float) -> tuple[float, ...]:
         p = self.params
@@ -95,7 +99,8 @@ class PassivityObserver:
         e = y - w
         phi = p.r * p.Fn * p.sigma1 * a * z / p.J
         self._phi = phi
-        dth = self.gamma * phi * e if abs(phi) >= self.observability_threshold else 0.0
+        adapt = abs(phi) >= self.observability_threshold and self._settled
+        dth = self.gamma * phi * e if adapt else 0.0
         return (
             force / p.m + self.l_v * e,
             (self._u - p.r * force - p.sigma_omega * w) / p.J + self.l_omega * e,
@@ -106,6 +111,7 @@ class PassivityObserver:
 
     def _advance(self, t: float, dt: float) -> None:
         s, y = self._s, self._y
+        self._settled = t - self._t_reset >= self.reset_hold_s
         remaining = dt
         lo, hi = self.theta_bounds
         while remaining > 0.0:
@@ -175,7 +181,7 @@ class PassivityObserver:
 
     @property
     def observable(self) -> bool:
-        return abs(self._phi) >= self.observability_threshold
+        return self._settled and abs(self._phi) >= self.observability_threshold
 
     @property
     def confidence(self) -> float:
@@ -194,6 +200,7 @@ class PassivityObserver:
             "omega_meas_rad_s": self._y,
             "torque_nm": self._u,
             "observability_level": self._obs_level,
+            "t_reset_s": self._t_reset,
         }
 
     def restore(self, snapshot: dict[str, Any]) -> None:
@@ -210,3 +217,4 @@ class PassivityObserver:
         self._t, self._var, self._mean = s["t_s"], s["theta_var"], s["theta_mean"]
         self._y, self._u = s["omega_meas_rad_s"], s["torque_nm"]
         self._obs_level = s["observability_level"]
+        self._t_reset = float(snapshot.get("t_reset_s", -math.inf))

@@ -12,12 +12,16 @@ same value works at 100 Hz and 1 kHz), and the direction ``d``:
 * ``sensitivity="paper"``: ``d = paper_sign`` (fixed, eq. (19) literally with ``K_I*paper_sign``).
   In this model a larger theta (slipperier road) *lowers* omega under braking, so the paper's
   braking experiments need ``paper_sign = -1``; the same fixed sign diverges under traction.
-* ``sensitivity="signed"`` (default): ``d = psi / (|psi| + psi_min)`` where ``psi`` is the
-  sensitivity of the predicted omega to theta, ``dx/dtheta`` propagated through the same
-  discretisation and the EKF's corrections (a parameter-sensitivity filter). Its sign follows the
-  slip (negative braking, positive traction). When the instantaneous sensitivity
+* ``sensitivity="signed"`` (default): ``d = s / (|s| + sensitivity_knee)`` with
+  ``s = d omega'/d theta`` at the prior (rate independent, rad/s^2 per unit theta). Its sign
+  follows the slip (negative braking, positive traction) and it fades out as the slip goes to 0.
+  (The propagated sensitivity ``psi = H dx/dtheta`` is kept for the variance recursion but not used
+  for the sign: its v component remembers a whole braking phase and flips sign when the brake is
+  released, which drove theta the wrong way.) When the instantaneous sensitivity
   ``|d omega'/d theta|`` is below ``observability_threshold`` (near-zero slip, standstill), theta
-  is held, ``observable`` is False and the confidence decays.
+  is held, ``observable`` is False and the confidence decays. Theta is also held for
+  ``reset_hold_s`` after a reset, while ``v = r*omega`` is still a guess (a wrong initial slip
+  would otherwise move theta).
 
 ``theta`` is clamped to ``theta_bounds`` (clamping the integrator is its anti-windup). Its variance
 follows the recursion of the fixed-gain scalar filter: ``p += q_theta*dt`` between measurements,
@@ -59,12 +63,13 @@ class PiEkf:
         theta_bounds: tuple[float, float],
         sensitivity: str = "signed",
         paper_sign: float = -1.0,
-        psi_min: float = 1e-4,
+        sensitivity_knee: float = 10.0,
         observability_threshold: float = 0.3,
         q_theta: float = 0.05,
         theta_std_ref: float = 0.2,
         observability_tau_s: float = 0.2,
         max_substep_s: float = 1e-3,
+        reset_hold_s: float = 0.3,
     ) -> None:
         self.params = params
         self.noise_variance = noise_variance  #: R, (rad/s)^2
@@ -75,12 +80,17 @@ class PiEkf:
         self.theta_bounds = theta_bounds
         self.sensitivity = sensitivity
         self.paper_sign = paper_sign
-        self.psi_min = psi_min  #: rad/s per unit theta: |psi| where d reaches 1/2
+        self.sensitivity_knee = (
+            sensitivity_knee  #: rad/s^2 per theta: |d omega'/d theta| at d = 1/2
+        )
         self.observability_threshold = observability_threshold  #: rad/s^2 per unit theta
         self.q_theta = q_theta  #: 1/s, random-walk density of theta in its variance recursion
         self.theta_std_ref = theta_std_ref
         self.observability_tau_s = observability_tau_s
         self.max_substep_s = max_substep_s
+        self.reset_hold_s = (
+            reset_hold_s  #: s after a reset with theta held (v = r*omega is a guess)
+        )
         self.divergence_resets = 0  #: times the filter had to reset a non-finite / non-PSD state
         self.reset(0.0, 0.0)
 
@@ -95,6 +105,7 @@ class PiEkf:
         lo, hi = self.theta_bounds
         self._t = t
         self._t_meas = t
+        self._t_reset = t
         self._x = (v, w, 0.0)
         self._P: Sym3 = (self.p0[0], 0.0, 0.0, self.p0[1], 0.0, self.p0[2])
         self._W = (0.0, 0.0, 0.0)  # d x / d theta
@@ -144,8 +155,10 @@ class PiEkf:
             d = self.paper_sign
             observable = True
         else:
-            observable = strength >= self.observability_threshold
-            d = psi / (abs(psi) + self.psi_min) if observable else 0.0
+            settled = t - self._t_reset >= self.reset_hold_s
+            observable = settled and strength >= self.observability_threshold
+            g1 = self._G[1]
+            d = g1 / (strength + self.sensitivity_knee) if observable else 0.0
         gain = scale * d
         lo, hi = self.theta_bounds
         theta = min(max(self._theta + gain * e, lo), hi)
@@ -236,6 +249,7 @@ class PiEkf:
             "sensitivity_dx_dtheta": list(self._W),
             "torque_nm": self._u,
             "observability_level": self._obs_level,
+            "t_reset_s": self._t_reset,
         }
 
     def restore(self, snapshot: dict[str, Any]) -> None:
@@ -266,3 +280,4 @@ class PiEkf:
         self._u, self._obs_level = scalars["torque_nm"], scalars["observability_level"]
         self._G = (0.0, 0.0, 0.0)
         self._observable = False
+        self._t_reset = float(snapshot.get("t_reset_s", -math.inf))

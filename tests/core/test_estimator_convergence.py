@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from estimator_plant import braking, ise, paper_theta, run_through, simulate, traction
 
 from roadest_can.estimators.config import EstimatorConfig, make_estimator
 from roadest_can.physics.params import load_vehicle_params
-from estimator_plant import braking, ise, paper_theta, run_through, simulate, traction
 
 P = load_vehicle_params()
 CONFIGS = {
