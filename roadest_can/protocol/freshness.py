@@ -108,6 +108,10 @@ class Freshness:
             self._period_s = self._current_period()
         self.last_t_s = t_s
 
+    def restart(self) -> None:
+        """Forget the last arrival (the time base changed); the learned period is kept."""
+        self.last_t_s = None
+
     def validity(self, t_s: float) -> InputValidity:
         last = self.last_t_s
         timeout = self.timeout_s

@@ -2,9 +2,11 @@
 
 ``InputGate.process(msg)`` returns an :class:`InputSample` in SI units, or ``None`` when the frame
 is not an input (counted in ``ignored``) or is rejected (counted in ``rejections`` by
-:class:`RejectReason`, logged rate-limited). A rejected frame changes no freshness or sample state.
+:class:`RejectReason`, logged rate-limited). A rejected frame changes no freshness or sample
+state; the exceptions are the counter's resync after a jump and a receive time more than a timeout
+before the last accepted frame, which restarts that input (the clock stepped back).
 The checks run cheapest first: error frame, id lookup, remote, CAN FD, DLC, checksum, decode,
-counter, finiteness and range of the used signals, timestamp.
+timestamp, counter, finiteness and range of the used signals.
 """
 
 from __future__ import annotations
@@ -326,7 +328,7 @@ class InputGate:
         self._log.warning(
             reason,
             msg.timestamp,
-            "rejected frame id %#x at t=%.6f s: %s %s",
+            "rejected frame id %#x at t=%.9g s: %s %s",
             msg.arbitration_id,
             msg.timestamp,
             reason.value,
@@ -350,7 +352,8 @@ class InputGate:
             return None
         data = msg.data
         if len(data) != inp.length or msg.dlc != inp.length:
-            self._reject(RejectReason.WRONG_DLC, msg, f"{len(data)} bytes, want {inp.length}")
+            detail = f"{len(data)} bytes, DLC {msg.dlc}, want {inp.length}"
+            self._reject(RejectReason.WRONG_DLC, msg, detail)
             return None
         if inp.crc_data_id is not None and data[0] != profile2_crc_fast(data, inp.crc_data_id):
             self._reject(RejectReason.CRC_MISMATCH, msg, inp.name)
@@ -368,8 +371,17 @@ class InputGate:
         t_s = msg.timestamp
         freshness = inp.freshness
         last_t_s = freshness.last_t_s
-        if not math.isfinite(t_s) or (last_t_s is not None and t_s < last_t_s):
-            self._reject(RejectReason.TIMESTAMP, msg, f"t={t_s} after {last_t_s}")
+        if not math.isfinite(t_s):
+            self._reject(RejectReason.TIMESTAMP, msg, f"t={t_s}")
+            return None
+        if last_t_s is not None and t_s < last_t_s:
+            if last_t_s - t_s > freshness.timeout_s:
+                # the receive clock stepped back (an NTP step, a replay restarting): start this
+                # input afresh rather than block it until the clock catches up
+                freshness.restart()
+                if inp.counter is not None:
+                    inp.counter.reset()
+            self._reject(RejectReason.TIMESTAMP, msg, f"t={t_s} before {last_t_s}")
             return None
         counter = inp.counter
         count: Any = 0
