@@ -72,7 +72,13 @@ class EstimatorConfig:
             raise ConfigError(SOURCE, "kind", f"{self.kind!r} is not one of {KINDS}")
         if self.sensitivity not in SENSITIVITIES:
             raise ConfigError(SOURCE, "sensitivity", f"{self.sensitivity!r} not in {SENSITIVITIES}")
-        positive = ("noise_variance", "theta0", "p_theta0", "sensitivity_knee", "theta_std_ref")
+        positive: tuple[str, ...] = (
+            "noise_variance",
+            "theta0",
+            "p_theta0",
+            "sensitivity_knee",
+            "theta_std_ref",
+        )
         positive += ("observability_tau_s", "max_substep_s", "adaptive_window_s")
         for key in positive:
             if not getattr(self, key) > 0:
