@@ -4,6 +4,9 @@ All functions take sampled arrays on a common time grid ``t_s`` (strictly increa
 necessarily uniform) and integrate with the trapezoidal rule, so the numbers do not depend on the
 sample rate beyond discretisation error.
 
+**Noise** of the theta estimate: the standard deviation (bias removed) of ``theta_hat - theta``
+over the last quarter of the run, where the estimate has had time to converge.
+
 **Settling time** (after the theta step at ``step_time_s``, 2 s in the paper's scenario): the
 analysis window is the constant-theta segment that follows the step, from ``step_time_s`` to
 the next change of the true theta (or the end of the run). The band is ``tolerance`` times the
@@ -105,6 +108,7 @@ class RunMetrics:
     rmse_z: float  #: m
     final_theta_error: float  #: theta_hat - theta at the last sample
     settling_time_s: float | None  #: s after the step
+    theta_noise_std: float  #: std of theta_hat - theta over the last quarter of the run
 
     def as_dict(self) -> dict[str, float | None]:
         return asdict(self)
@@ -136,4 +140,5 @@ def score_run(
         settling_time_s=settling_time_s(
             t, truth, est, step_time_s=step_time_s, tolerance=tolerance
         ),
+        theta_noise_std=float(np.std((est - truth)[-max(2, t.shape[0] // 4) :])),
     )

@@ -114,7 +114,19 @@ def test_score_run_collects_every_metric() -> None:
         "rmse_z",
         "final_theta_error",
         "settling_time_s",
+        "theta_noise_std",
     }
+    assert metrics.theta_noise_std == pytest.approx(0.0, abs=1e-12)
+
+
+def test_theta_noise_is_the_tail_spread_without_the_bias() -> None:
+    t = _grid(4.0)
+    x = np.zeros((t.size, 3))
+    theta = np.ones_like(t)
+    rng = np.random.default_rng(3)
+    est = theta + 0.3 + np.where(t >= 3.0, rng.normal(0.0, 0.05, t.size), 1.0 * t)
+    metrics = score_run(t, x, theta, x, est)
+    assert metrics.theta_noise_std == pytest.approx(0.05, rel=0.1)
 
 
 @pytest.mark.parametrize(
