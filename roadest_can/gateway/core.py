@@ -145,6 +145,10 @@ class GatewayCore:
                 est.innovation if est is not None else 0.0,
                 groups["format"], groups["e2e"], groups["value"], self.overruns,
             ))  # fmt: skip
+        if self.outputs.fd:
+            for msg in out:
+                msg.is_fd = True
+                msg.bitrate_switch = True
         return out
 
     # -- internals --------------------------------------------------------------------------------
