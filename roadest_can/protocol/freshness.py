@@ -15,6 +15,9 @@ import math
 from collections import deque
 from dataclasses import dataclass
 
+#: observations between two updates of the learned period
+_UPDATE_EVERY = 5
+
 
 class InputState(enum.Enum):
     FRESH = "fresh"
@@ -67,12 +70,13 @@ class InputValidity:
 class Freshness:
     """Arrival times of one input's accepted frames."""
 
-    __slots__ = ("config", "last_t_s", "_intervals", "_period_s")
+    __slots__ = ("config", "last_t_s", "_intervals", "_period_s", "_since_update")
 
     def __init__(self, config: FreshnessConfig | None = None) -> None:
         self.config = config or FreshnessConfig()
         self.last_t_s: float | None = None
         self._intervals: deque[float] = deque(maxlen=self.config.window)
+        self._since_update = 0
         self._period_s = self._current_period()
 
     def _current_period(self) -> float:
@@ -104,8 +108,13 @@ class Freshness:
         last = self.last_t_s
         if last is not None:
             # an outage is one long interval among ``window``: the median ignores it
-            self._intervals.append(t_s - last)
-            self._period_s = self._current_period()
+            intervals = self._intervals
+            intervals.append(t_s - last)
+            self._since_update += 1
+            # the median is re-taken every few frames (it is on the hot path), always while learning
+            if self._since_update >= _UPDATE_EVERY or len(intervals) <= self.config.min_intervals:
+                self._since_update = 0
+                self._period_s = self._current_period()
         self.last_t_s = t_s
 
     def restart(self) -> None:

@@ -17,7 +17,7 @@ import math
 import os
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import can
 from cantools.database.can.message import Message
@@ -88,8 +88,7 @@ _COUNTER_REJECT = {
 }
 
 
-@dataclass(frozen=True, slots=True)
-class InputSample:
+class InputSample(NamedTuple):
     """One accepted input: ``kind`` ``"omega"`` (rad/s) or ``"torque"`` (N m) at ``t_s`` (s)."""
 
     kind: str
