@@ -18,6 +18,7 @@ from pathlib import Path
 
 import can
 
+from roadest_can.canlog import CandumpWriter
 from roadest_can.ecu.faults import FaultConfig, FaultInjector
 from roadest_can.ecu.player import play_realtime
 from roadest_can.ecu.traffic import TrafficConfig, generate
@@ -43,10 +44,20 @@ class Recording:
     bad_frames: int = 0
 
 
-def _listen(bus: can.BusABC, rec: Recording, stop: threading.Event, t0: list[float]) -> None:
+def _listen(
+    bus: can.BusABC,
+    rec: Recording,
+    stop: threading.Event,
+    t0: list[float],
+    recorder: CandumpWriter | None,
+) -> None:
     while not stop.is_set():
         msg = bus.recv(timeout=0.1)
-        if msg is None or msg.arbitration_id not in (0x7F0, 0x300):
+        if msg is None:
+            continue
+        if recorder is not None:
+            recorder.write(msg)
+        if msg.arbitration_id not in (0x7F0, 0x300):
             continue
         if not t0:
             t0.append(msg.timestamp)
@@ -67,8 +78,12 @@ def run_demo(
     config: GatewayConfig,
     out_dir: Path,
     live: bool = True,
+    record: Path | None = None,
 ) -> tuple[Score, Path, Path]:
-    """Run the demo; returns the score, the plot path and the summary path."""
+    """Run the demo; returns the score, the plot path and the summary path.
+
+    ``record``: also write every frame seen on the bus to this candump log (as ``candump -L``).
+    """
     params = load_vehicle_params(config.vehicle)
     channel = config.bus.channel
     interface = config.bus.interface
@@ -80,7 +95,10 @@ def run_demo(
     score_bus = can.Bus(interface=interface, channel=channel)
     injector = FaultInjector(FaultConfig())
     frames = generate(scenario, params, TrafficConfig(channel=channel), injector=injector)
-    listener = threading.Thread(target=_listen, args=(score_bus, rec, stop, t0), daemon=True)
+    recorder = CandumpWriter(record, channel) if record is not None else None
+    listener = threading.Thread(
+        target=_listen, args=(score_bus, rec, stop, t0, recorder), daemon=True
+    )
     listener.start()
     ecu_counts: dict[str, int] = {}
 
@@ -93,14 +111,19 @@ def run_demo(
     viewer = threading.Thread(target=_view, args=(rec, stop), daemon=True)
     if live:
         viewer.start()
+    switch_interval = sys.getswitchinterval()
+    sys.setswitchinterval(0.0002)  # three threads share the GIL: keep hand-overs short
     try:
         daemon.run()
     finally:
+        sys.setswitchinterval(switch_interval)
         stop.set()
         ecu_thread.join(2.0)
         listener.join(2.0)
         ecu_bus.shutdown()
         score_bus.shutdown()
+        if recorder is not None:
+            recorder.close()
         if live:
             viewer.join(1.0)
             print(file=sys.stderr)

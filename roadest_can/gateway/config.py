@@ -57,6 +57,8 @@ class OutputConfig:
     estimator_status_period_s: float = 0.100  #: GenMsgCycleTime of EstimatorStatus
     fd: bool = False  #: send our frames as CAN FD (the bus must be fd too)
     converged_theta_std: float = 0.05  #: status CONVERGING while theta_std is above this
+    #: s; inputs back within this gap: the filter goes on; after a longer one it restarts
+    max_gap_s: float = 0.5
 
     def __post_init__(self) -> None:
         for name in ("road_estimate_period_s", "estimator_status_period_s"):

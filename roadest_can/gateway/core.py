@@ -8,8 +8,10 @@ Within a tick, accepted samples are applied in time order at their own timestamp
 sample first propagates the model to its time with the previous torque and then replaces it, a
 wheel-speed sample is an EKF measurement update at its time; the tick then predicts to ``t_s``
 (a tick without new samples only predicts). The estimator runs only while both inputs are fresh:
-if wheel speed or torque goes stale, theta is held at its last value, the status says why, and
-the filter restarts from the held theta when the inputs return.
+if wheel speed or torque goes stale, the filter stops (theta held at its last value) and the
+status says why. When the inputs return within ``OutputConfig.max_gap_s`` the filter goes on
+across the gap (predicting with the last torque); after a longer gap it restarts from the held
+theta, since its speed and bristle states are no longer worth keeping.
 """
 
 from __future__ import annotations
@@ -111,9 +113,7 @@ class GatewayCore:
         for sample in pending:
             self._apply(sample)
         validity = self.gate.validity(t_s)
-        if self._running and not (validity.omega.fresh and validity.torque.fresh):
-            self._stop_running()
-        if self._running:
+        if self._running and validity.omega.fresh and validity.torque.fresh:
             try:
                 self.estimator.predict(max(t_s, self.estimator.t_s), self._torque_nm)
             except InvalidInputError as exc:
@@ -155,6 +155,10 @@ class GatewayCore:
     def _apply(self, sample: InputSample) -> None:
         est = self.estimator
         try:
+            if self._running and sample.t_s - est.t_s > self.outputs.max_gap_s:
+                self._held_theta = est.theta
+                self._restore_snapshot = est.snapshot()
+                self._running = False  # too long a gap: restart on the next wheel speed
             if sample.kind == "torque":
                 if self._running:
                     est.predict(max(sample.t_s, est.t_s), self._torque_nm)
@@ -162,9 +166,11 @@ class GatewayCore:
                 self._torque_seen = True
                 return
             self._omega_rad_s = sample.value
+            if not (self._torque_seen and self.gate.validity(sample.t_s).torque.fresh):
+                return  # no torque, no model: hold
             if self._running:
                 est.update(max(sample.t_s, est.t_s), sample.value)
-            elif self._torque_seen and self.gate.validity(sample.t_s).torque.fresh:
+            else:
                 self._start_running(sample)
         except InvalidInputError as exc:
             self._estimator_failed(exc)
@@ -189,18 +195,13 @@ class GatewayCore:
                 restored[key] = snapshot[key]
         self.estimator.restore(restored)
 
-    def _stop_running(self) -> None:
-        self._held_theta = self.estimator.theta
-        self._restore_snapshot = self.estimator.snapshot()
-        self._running = False
-
     def _estimator_failed(self, exc: Exception) -> None:
         self.estimator_errors += 1
         self._warn.warning("estimator", self.estimator.t_s, "estimator rejected an input: %s", exc)
 
     def _estimate(self, t_s: float, input_status: Status) -> Estimate:
         p = self.params
-        if self._running:
+        if self._running and input_status is not Status.SENSOR_TIMEOUT:
             est = self.estimator
             v, omega, z = (float(q) for q in est.x)
             theta = est.theta
@@ -210,7 +211,9 @@ class GatewayCore:
         else:
             omega = self._omega_rad_s if self._omega_rad_s is not None else 0.0
             v = p.r * omega
-            theta = self._held_theta if self._held_theta is not None else self.estimator.theta
+            theta = self.estimator.theta if self._running else self._held_theta
+            if theta is None:
+                theta = self.estimator.theta
             force = 0.0
             # inputs fresh but no wheel-speed sample since they returned: about to restart
             status = input_status if input_status is not Status.OK else Status.CONVERGING
