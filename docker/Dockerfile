@@ -1,0 +1,51 @@
+# roadest-can gateway image. Build from the repository root:
+#   podman build -f docker/Dockerfile -t roadest-can .      (or: docker build ...)
+# Behind a TLS-intercepting proxy, hand pip the proxy's CA (and an index mirror if you use one):
+#   --build-arg PIP_CERT=/run/build-ca/ca.crt -v /etc/ssl/certs/ca-certificates.crt:/run/build-ca/ca.crt:ro
+# Runs `roadest-can gateway` as an unprivileged user; the CAN interface comes from the host
+# (network_mode: host, see docker/compose.yaml).
+FROM debian:bookworm-slim
+
+ARG PIP_CERT=
+ARG PIP_INDEX_URL=
+
+# python3-venv brings ensurepip, ca-certificates lets pip verify PyPI.
+RUN apt-get update \
+ && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends \
+      python3 python3-venv ca-certificates \
+ && apt-get clean && rm -rf /var/lib/apt/lists/*
+
+# The runtime only (no extras): python-can, cantools, numpy, pyyaml.
+COPY pyproject.toml README.md /src/
+COPY roadest_can /src/roadest_can
+RUN python3 -m venv /opt/roadest-can \
+ && /opt/roadest-can/bin/pip install --no-cache-dir \
+      ${PIP_CERT:+--cert "$PIP_CERT"} ${PIP_INDEX_URL:+--index-url "$PIP_INDEX_URL"} /src \
+ && /opt/roadest-can/bin/pip uninstall -y -q pip setuptools \
+ && rm -rf /src
+
+# The data files (DBC, vehicle parameters, scenarios) where roadest_can.resources looks for them.
+COPY dbc /usr/share/roadest-can/dbc
+COPY configs /usr/share/roadest-can/configs
+
+RUN useradd --system --uid 10001 --user-group --no-create-home --home-dir /var/lib/roadest-can \
+      --shell /usr/sbin/nologin roadest \
+ && install -d -m 0755 /etc/roadest-can \
+ && cp /usr/share/roadest-can/configs/gateway.yaml /etc/roadest-can/gateway.yaml \
+ && install -d -m 0700 -o roadest -g roadest /var/lib/roadest-can
+
+# STATE_DIRECTORY as systemd would set it: theta state and the status file read by `health`.
+ENV PATH=/opt/roadest-can/bin:/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin \
+    ROADEST_CAN_DATA=/usr/share/roadest-can \
+    STATE_DIRECTORY=/var/lib/roadest-can \
+    PYTHONUNBUFFERED=1
+VOLUME /var/lib/roadest-can
+USER roadest:roadest
+WORKDIR /var/lib/roadest-can
+
+# Healthy only while the gateway loop keeps rewriting its status file and says "running".
+HEALTHCHECK --interval=15s --timeout=5s --start-period=20s --retries=3 \
+  CMD ["roadest-can", "health", "--max-age", "10"]
+
+ENTRYPOINT ["roadest-can", "gateway"]
+CMD ["--config", "/etc/roadest-can/gateway.yaml"]

@@ -1,0 +1,230 @@
+"""Build docker/Dockerfile with podman and smoke-test the image (``make test-container``).
+
+No registry is reachable and ``podman run`` is not permitted here, so: the base image is made
+locally (``debootstrap --variant=minbase bookworm``, imported as ``debian:bookworm-slim``; the
+rootfs tarball is cached in ``vm-cache/container/``), the build runs with ``--isolation chroot`` on
+the vfs driver in a temporary storage root, and the image is exercised by ``podman create`` +
+``podman mount`` + ``chroot`` with the image's user and environment.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import shutil
+import subprocess
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+
+from roadest_can import __version__
+from roadest_can.systemd.status_file import ServiceState, ServiceStatus, write_status
+
+pytestmark = pytest.mark.podman
+
+REPO = Path(__file__).resolve().parents[2]
+CACHE = REPO / "vm-cache" / "container"
+BASE_TARBALL = CACHE / "debian-bookworm-minbase.tar"
+BASE_IMAGE = "docker.io/library/debian:bookworm-slim"
+IMAGE = "localhost/roadest-can:test"
+#: debian slim 77 MB + python3 + numpy and the other runtime wheels; scipy alone would add 100+
+MAX_IMAGE_MB = 300
+MIRROR = os.environ.get("DEBIAN_MIRROR", "http://deb.debian.org/debian")
+# What the slim image leaves out (docs, man pages, locales, apt caches).
+SLIM_EXCLUDES = [
+    "./var/cache/apt/archives/*.deb",
+    "./var/cache/apt/*.bin",
+    "./var/lib/apt/lists/*",
+    "./usr/share/doc/*",
+    "./usr/share/man/*",
+    "./usr/share/locale/*",
+]
+# candump -L: "(1.000000) vcan0 123#DEADBEEF"
+CANDUMP_LINE = re.compile(r"^\(\d+\.\d+\) \S+ [0-9A-F]{3,8}#[0-9A-F]*$")
+
+
+def _run(cmd: list[str], timeout_s: float = 600, **kwargs) -> subprocess.CompletedProcess[str]:
+    result = subprocess.run(
+        cmd, capture_output=True, text=True, timeout=timeout_s, check=False, **kwargs
+    )
+    if result.returncode != 0:
+        raise AssertionError(
+            f"{' '.join(cmd)} exited {result.returncode}\n{result.stdout[-3000:]}\n"
+            f"{result.stderr[-3000:]}"
+        )
+    return result
+
+
+@dataclass
+class Podman:
+    storage: Path
+    runroot: Path
+
+    def cmd(self, *args: str) -> list[str]:
+        base = ["podman", "--root", str(self.storage), "--runroot", str(self.runroot)]
+        return [*base, "--storage-driver", "vfs", *args]
+
+    def __call__(self, *args: str, timeout_s: float = 600) -> str:
+        return _run(self.cmd(*args), timeout_s).stdout
+
+
+def _base_tarball(tmp: Path) -> Path:
+    """A Debian bookworm minbase rootfs as a tar, cached between runs."""
+    if BASE_TARBALL.is_file():
+        return BASE_TARBALL
+    CACHE.mkdir(parents=True, exist_ok=True)
+    rootfs = tmp / "rootfs"
+    _run(["debootstrap", "--variant=minbase", "bookworm", str(rootfs), MIRROR], timeout_s=900)
+    partial = BASE_TARBALL.with_suffix(".partial")
+    excludes = [f"--exclude={pattern}" for pattern in SLIM_EXCLUDES]
+    _run(["tar", "-C", str(rootfs), *excludes, "-cf", str(partial), "."])
+    partial.rename(BASE_TARBALL)
+    shutil.rmtree(rootfs)
+    return BASE_TARBALL
+
+
+def _build_args() -> list[str]:
+    """Give pip inside the build the CA bundle and index this host uses (a proxy here)."""
+    args: list[str] = []
+    ca_bundle = os.environ.get("PIP_CERT") or "/etc/ssl/certs/ca-certificates.crt"
+    if Path(ca_bundle).is_file():
+        args += ["--build-arg", "PIP_CERT=/run/build-ca/ca.crt"]
+        args += ["-v", f"{ca_bundle}:/run/build-ca/ca.crt:ro"]
+    if os.environ.get("PIP_INDEX_URL"):
+        args += ["--build-arg", f"PIP_INDEX_URL={os.environ['PIP_INDEX_URL']}"]
+    return args
+
+
+@pytest.fixture(scope="module")
+def podman(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Podman]:
+    """podman on a storage root of its own, removed afterwards (vfs trees take gigabytes)."""
+    for tool in ("podman", "debootstrap"):
+        assert shutil.which(tool), f"{tool} missing: `make test-container` installs it"
+    work = tmp_path_factory.mktemp("podman")
+    yield Podman(work / "storage", work / "run")
+    shutil.rmtree(work, ignore_errors=True)
+
+
+@pytest.fixture(scope="module")
+def image(podman: Podman, tmp_path_factory: pytest.TempPathFactory) -> dict:
+    tarball = _base_tarball(tmp_path_factory.mktemp("base"))
+    podman("import", str(tarball), BASE_IMAGE)
+    podman(
+        "build",
+        "--isolation",
+        "chroot",
+        "--format",
+        "docker",  # OCI images drop HEALTHCHECK
+        "--layers=false",  # vfs copies the whole tree per layer: one commit is much faster
+        *_build_args(),
+        "-f",
+        str(REPO / "docker" / "Dockerfile"),
+        "-t",
+        IMAGE,
+        str(REPO),
+        timeout_s=1200,
+    )
+    return json.loads(podman("image", "inspect", IMAGE))[0]
+
+
+@dataclass
+class Rootfs:
+    """The image's file system, mounted, with a way to run its programs as the image would."""
+
+    path: Path
+    env: list[str]
+    userspec: str
+
+    def run(self, *argv: str, check: bool = True) -> subprocess.CompletedProcess[str]:
+        cmd = ["chroot", f"--userspec={self.userspec}", str(self.path)]
+        cmd += ["/usr/bin/env", "-i", *self.env, *argv]
+        if check:
+            return _run(cmd, timeout_s=300)
+        return subprocess.run(cmd, capture_output=True, text=True, timeout=300, check=False)
+
+
+@pytest.fixture(scope="module")
+def rootfs(podman: Podman, image: dict) -> Iterator[Rootfs]:
+    container = podman("create", IMAGE).strip()
+    mount = Path(podman("mount", container).strip())
+    user, _, group = image["Config"]["User"].partition(":")
+    uid, gid = _ids(mount, user, group or user)
+    try:
+        yield Rootfs(mount, image["Config"]["Env"], f"{uid}:{gid}")
+    finally:
+        podman("umount", container)
+        podman("rm", "-f", container)
+
+
+def _ids(root: Path, user: str, group: str) -> tuple[int, int]:
+    passwd = {
+        line.split(":")[0]: int(line.split(":")[2])
+        for line in (root / "etc/passwd").read_text().splitlines()
+    }
+    groups = {
+        line.split(":")[0]: int(line.split(":")[2])
+        for line in (root / "etc/group").read_text().splitlines()
+    }
+    return passwd[user], groups[group]
+
+
+def test_image_runs_the_gateway_as_a_non_root_user(image):
+    config = image["Config"]
+    assert config["Entrypoint"] == ["roadest-can", "gateway"]
+    assert config["Cmd"] == ["--config", "/etc/roadest-can/gateway.yaml"]
+    assert config["User"] and config["User"].split(":")[0] not in ("root", "0")
+    assert image["Healthcheck"]["Test"][:3] == ["CMD", "roadest-can", "health"]
+
+
+def test_image_is_small(image):
+    size_mb = image["Size"] / 1e6
+    print(f"image size {size_mb:.0f} MB")
+    assert size_mb < MAX_IMAGE_MB
+
+
+def test_image_has_only_the_lean_runtime(rootfs):
+    result = rootfs.run("python3", "-c", "import roadest_can, can, cantools, numpy, yaml")
+    assert result.returncode == 0
+    for extra in ("scipy", "matplotlib", "pytest"):
+        probe = rootfs.run("python3", "-c", f"import {extra}", check=False)
+        assert probe.returncode != 0, f"{extra} should not be in the runtime image"
+
+
+def test_version_and_data_files(rootfs):
+    assert rootfs.run("roadest-can", "--version").stdout.strip() == f"roadest-can {__version__}"
+    code = "from roadest_can import resources; print(resources.dbc_path())"
+    dbc = rootfs.run("python3", "-c", code).stdout.strip()
+    assert dbc == "/usr/share/roadest-can/dbc/roadest.dbc"
+    assert (rootfs.path / "etc/roadest-can/gateway.yaml").is_file()
+
+
+def test_healthcheck_means_something(rootfs):
+    """Unhealthy without a gateway; healthy once a running gateway's fresh status is there."""
+    missing = rootfs.run("roadest-can", "health", check=False)
+    assert missing.returncode == 1 and "no status file" in missing.stdout
+    status_file = rootfs.path / "var/lib/roadest-can/status.json"
+    stale = ServiceStatus(ServiceState.RUNNING, time.monotonic() - 60.0, time.time(), 1, "test")
+    write_status(status_file, stale)
+    assert rootfs.run("roadest-can", "health", check=False).returncode == 1
+    fresh = ServiceStatus(ServiceState.RUNNING, time.monotonic(), time.time(), 1, "test")
+    write_status(status_file, fresh)
+    status_file.chmod(0o644)
+    healthy = rootfs.run("roadest-can", "health", check=False)
+    assert healthy.returncode == 0, healthy.stdout
+    status_file.unlink()
+
+
+def test_short_replay_inside_the_image(rootfs):
+    """The virtual ECU writes a log, the gateway's replay decodes it and writes its answers."""
+    for command in ("gateway", "ecu", "replay"):
+        rootfs.run("roadest-can", command, "--help")
+    rootfs.run("roadest-can", "ecu", "--scenario", "paper", "--log", "/tmp/in.log")
+    rootfs.run("roadest-can", "replay", "/tmp/in.log", "--out", "/tmp/out.log")
+    for name in ("in.log", "out.log"):
+        lines = (rootfs.path / "tmp" / name).read_text().splitlines()
+        assert lines, f"{name} is empty"
+        assert all(CANDUMP_LINE.match(line) for line in lines), lines[:3]
