@@ -104,6 +104,7 @@ def podman(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Podman]:
     """podman on a storage root of its own, removed afterwards (vfs trees take gigabytes)."""
     for tool in ("podman", "debootstrap"):
         assert shutil.which(tool), f"{tool} missing: `make test-container` installs it"
+    assert os.geteuid() == 0, "debootstrap, podman mount and chroot need root (sudo make ...)"
     work = tmp_path_factory.mktemp("podman")
     yield Podman(work / "storage", work / "run")
     shutil.rmtree(work, ignore_errors=True)
