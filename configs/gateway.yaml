@@ -26,7 +26,6 @@ vehicle: null                 # vehicle parameter YAML; default configs/vehicle.
 
 estimator:                    # roadest_can/estimators/config.py
   kind: pi_ekf
-  K_I: 0.01                   # until configs/ki_table.yaml is tuned
   noise_variance: 0.1         # R of the wheel-speed measurement, (rad/s)^2; K_I from configs/ki_table.yaml
 
 inputs:                       # roadest_can/gateway/inputs.py

@@ -11,7 +11,7 @@ from roadest_can.canlog import iter_log
 from roadest_can.replay import replay
 
 #: measured with the default config (see docs/gateway.md): theta ISE over the 12 s paper run
-ISE_BOUND = {"paper": 0.10, "paper_traction": 0.15, "paper_100hz": 0.40, "ice_patch": 2.0}
+ISE_BOUND = {"paper": 0.10, "paper_traction": 0.15, "paper_100hz": 0.40, "ice_patch": 2.5}
 
 
 @pytest.mark.parametrize("scenario", ["paper", "paper_traction", "ice_patch"])
