@@ -13,11 +13,15 @@ import json
 import os
 import re
 import shutil
+import signal
+import socket
 import subprocess
 import time
+import uuid
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import IO
 
 import pytest
 
@@ -140,9 +144,15 @@ class Rootfs:
     env: list[str]
     userspec: str
 
+    def command(self, *argv: str) -> list[str]:
+        chroot = ["chroot", f"--userspec={self.userspec}", str(self.path)]
+        return [*chroot, "/usr/bin/env", "-i", *self.env, *argv]
+
+    def popen(self, log: IO[str], *argv: str) -> subprocess.Popen[str]:
+        return subprocess.Popen(self.command(*argv), stdout=log, stderr=log, text=True)
+
     def run(self, *argv: str, check: bool = True) -> subprocess.CompletedProcess[str]:
-        cmd = ["chroot", f"--userspec={self.userspec}", str(self.path)]
-        cmd += ["/usr/bin/env", "-i", *self.env, *argv]
+        cmd = self.command(*argv)
         if check:
             return _run(cmd, timeout_s=300)
         return subprocess.run(cmd, capture_output=True, text=True, timeout=300, check=False)
@@ -217,6 +227,50 @@ def test_healthcheck_means_something(rootfs):
     healthy = rootfs.run("roadest-can", "health", check=False)
     assert healthy.returncode == 0, healthy.stdout
     status_file.unlink()
+
+
+def test_gateway_in_the_image_notifies_and_turns_healthy(rootfs, tmp_path):
+    """The entrypoint as systemd or the container engine starts it, on an in-process bus."""
+    # An abstract socket (the rootfs path is too long for a socket file); chroot shares the netns.
+    name = f"roadest-can-test-{uuid.uuid4().hex}"
+    with socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM) as listener:
+        listener.bind("\0" + name)
+        listener.settimeout(120)  # guards against a hang only; nothing is timed
+        log = (tmp_path / "gateway.log").open("w")
+        gateway = rootfs.popen(
+            log,
+            f"NOTIFY_SOCKET=@{name}",
+            "WATCHDOG_USEC=2000000",
+            "roadest-can",
+            "gateway",
+            "--config",
+            "/etc/roadest-can/gateway.yaml",
+            "--bus",
+            "virtual:container-test",
+        )
+        try:
+            seen: list[str] = []
+            while "READY=1" not in seen:
+                seen += listener.recv(4096).decode().split("\n")
+            while "WATCHDOG=1" not in seen:
+                seen += listener.recv(4096).decode().split("\n")
+            status_file = rootfs.path / "var/lib/roadest-can/status.json"
+            while not status_file.exists():
+                seen += listener.recv(4096).decode().split("\n")  # wait on the loop's cadence
+            healthy = rootfs.run("roadest-can", "health", check=False)
+            assert healthy.returncode == 0, healthy.stdout
+            gateway.send_signal(signal.SIGTERM)
+            while "STOPPING=1" not in seen:
+                seen += listener.recv(4096).decode().split("\n")
+            assert gateway.wait(timeout=60) == 0, (tmp_path / "gateway.log").read_text()
+        finally:
+            if gateway.poll() is None:
+                gateway.kill()
+                gateway.wait()
+            log.close()
+    stopped = rootfs.run("roadest-can", "health", check=False)
+    assert stopped.returncode == 1 and "stopping" in stopped.stdout
+    (rootfs.path / "var/lib/roadest-can/status.json").unlink()
 
 
 def test_short_replay_inside_the_image(rootfs):
