@@ -6,10 +6,12 @@ time), ``tick(t_s)`` runs the estimator up to ``t_s`` and returns the frames due
 
 Within a tick, accepted samples are applied in time order at their own timestamps: a torque
 sample first propagates the model to its time with the previous torque and then replaces it, a
-wheel-speed sample is an EKF measurement update at its time; the tick then predicts to ``t_s``
-(a tick without new samples only predicts). The estimator runs only while both inputs are fresh:
-if wheel speed or torque goes stale, the filter stops (theta held at its last value) and the
-status says why. When the inputs return within ``OutputConfig.max_gap_s`` the filter goes on
+wheel-speed sample is an EKF measurement update at its time; the tick then predicts towards
+``t_s`` (a tick without new samples only predicts), but not past the newest sample's time, so a
+frame that reaches the live loop a little after its timestamp is still applied at its own time and
+live and replay run the filter on the same sample times. The estimator runs only while both
+inputs are fresh: if wheel speed or torque goes stale, the filter stops (theta held at its last
+value) and the status says why. When the inputs return within ``OutputConfig.max_gap_s`` the filter goes on
 across the gap (predicting with the last torque); after a longer gap it restarts from the held
 theta, since its speed and bristle states are no longer worth keeping.
 """
@@ -76,6 +78,7 @@ class GatewayCore:
         self._torque_nm = 0.0
         self._torque_seen = False
         self._omega_rad_s: float | None = None
+        self._newest_sample_s = -math.inf  # time of the newest accepted sample
         self._held_theta: float | None = None  # restored from a state file or held on a gap
         self._next_estimate_s: float | None = None
         self._next_status_s: float | None = None
@@ -113,11 +116,17 @@ class GatewayCore:
         for sample in pending:
             self._apply(sample)
         validity = self.gate.validity(t_s)
+        est = self.estimator
         if self._running and validity.omega.fresh and validity.torque.fresh:
-            try:
-                self.estimator.predict(max(t_s, self.estimator.t_s), self._torque_nm)
-            except InvalidInputError as exc:
-                self._estimator_failed(exc)
+            # Predict to the tick, but never past the newest sample: a frame that arrives after
+            # this tick, stamped before it, must still find the filter at or before its time
+            # (live, frames arrive late by the receive latency; replay never sees that).
+            target = min(t_s, self._newest_sample_s)
+            if target > est.t_s:
+                try:
+                    est.predict(target, self._torque_nm)
+                except InvalidInputError as exc:
+                    self._estimator_failed(exc)
         out: list[can.Message] = []
         if self._next_estimate_s is None:
             self._next_estimate_s = t_s
@@ -154,6 +163,8 @@ class GatewayCore:
     # -- internals --------------------------------------------------------------------------------
     def _apply(self, sample: InputSample) -> None:
         est = self.estimator
+        if sample.t_s > self._newest_sample_s:
+            self._newest_sample_s = sample.t_s
         try:
             if self._running and sample.t_s - est.t_s > self.outputs.max_gap_s:
                 self._held_theta = est.theta
