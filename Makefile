@@ -42,11 +42,12 @@ demo: venv
 	$(VENV)/bin/roadest-can demo
 
 # Every test: unit, in-process bus, and the vcan tests (natively or inside the project's VM).
+# The container image test (root, podman) is its own target, run by CI after this one.
 test: deps
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -m "not podman"
 
 test-unit: venv
-	$(PY) -m pytest -q -m "not vcan"
+	$(PY) -m pytest -q -m "not vcan and not podman"
 
 test-vcan: deps
 	$(PY) -m pytest -q -m vcan

@@ -131,6 +131,7 @@ class BusLink:
                     self.counters.open_failures += 1
                     self._warn.warning(
                         "open",
+                        time.monotonic(),
                         "cannot open CAN bus %s:%s (%s), retrying in %.1f s",
                         self.config.interface,
                         self.config.channel,
