@@ -1,0 +1,187 @@
+"""``roadest-can score``: the theta error of the gateway's estimates against the simulated truth.
+
+Reads ``SimTruth`` (the virtual ECU's truth, 0x7F0), ``RoadEstimate`` (0x300) and
+``EstimatorStatus`` (0x301) from a live bus (``--bus socketcan:vcan0 --duration S``) or from a
+candump log (``roadest-can score FILE.log``) and scores theta with
+:class:`roadest_can.scoring.ThetaScorer` over the time the truth was on the bus. Both kinds of frame
+are timed by their receive (or log) timestamps, so the gateway's latency counts as error. Prints
+one summary line; ``--json OUT`` also writes the numbers (and the last EstimatorStatus counters).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import math
+import signal
+import threading
+import time
+from collections import Counter
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import can
+
+from roadest_can.canlog import Frame, iter_log
+from roadest_can.errors import BusError, ConfigError, FrameError
+from roadest_can.protocol.codec import decode_frame
+from roadest_can.scoring import Score, ThetaScorer
+
+log = logging.getLogger(__name__)
+
+SIM_TRUTH_ID = 0x7F0
+ROAD_ESTIMATE_ID = 0x300
+ESTIMATOR_STATUS_ID = 0x301
+SCORED_IDS = (SIM_TRUTH_ID, ROAD_ESTIMATE_ID, ESTIMATOR_STATUS_ID)
+
+
+@dataclass
+class ScoreCollector:
+    """Decodes the scored frames into a :class:`ThetaScorer`; counts what it could not decode."""
+
+    scorer: ThetaScorer = field(default_factory=ThetaScorer)
+    truth_frames: int = 0
+    estimate_frames: int = 0
+    status_frames: int = 0
+    bad_frames: Counter[str] = field(default_factory=Counter)  #: FrameError reason -> count
+    estimate_status: Counter[str] = field(default_factory=Counter)  #: RoadEstimate status names
+    last_status: dict[str, float] = field(default_factory=dict)  #: last EstimatorStatus signals
+    first_truth_s: float | None = None
+    last_truth_s: float | None = None
+
+    def add(self, frame: can.Message | Frame) -> None:
+        if frame.arbitration_id not in SCORED_IDS or frame.is_extended_id:
+            return
+        try:
+            name, values = decode_frame(frame)  # type: ignore[arg-type]  # same attributes
+        except FrameError as exc:
+            self.bad_frames[exc.reason] += 1
+            return
+        t_s = frame.timestamp
+        if name == "SimTruth":
+            self.truth_frames += 1
+            self.scorer.add_truth(t_s, values["theta"])
+            if self.first_truth_s is None:
+                self.first_truth_s = t_s
+            self.last_truth_s = t_s if self.last_truth_s is None else max(self.last_truth_s, t_s)
+        elif name == "RoadEstimate":
+            self.estimate_frames += 1
+            self.scorer.add_estimate(t_s, values["theta"])
+            self.estimate_status[values["status"].name] += 1
+        else:
+            self.status_frames += 1
+            self.last_status = {k: float(v) for k, v in values.items() if k != "crc"}
+
+    def score(self) -> Score:
+        """ISE of the estimates while the truth was on the bus (not the gateway's idle tail)."""
+        return self.scorer.score(self.first_truth_s, self.last_truth_s)
+
+    def report(self, source: str) -> dict[str, Any]:
+        score = self.score()
+        return {
+            "source": source,
+            "score": {k: (v if math.isfinite(v) else None) for k, v in asdict(score).items()},
+            "truth_frames": self.truth_frames,
+            "estimate_frames": self.estimate_frames,
+            "status_frames": self.status_frames,
+            "bad_frames": dict(self.bad_frames),
+            "estimate_status": dict(self.estimate_status),
+            "last_estimator_status": self.last_status,
+            "truth_span_s": (
+                self.last_truth_s - self.first_truth_s
+                if self.first_truth_s is not None and self.last_truth_s is not None
+                else 0.0
+            ),
+        }
+
+
+def add_subparser(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "score", help="theta error of RoadEstimate against SimTruth, live or from a log",
+        description=__doc__,
+    )  # fmt: skip
+    parser.add_argument("log", nargs="?", metavar="FILE.log", help="score a recording instead")
+    parser.add_argument("--bus", default="socketcan:vcan0", help="INTERFACE:CHANNEL to listen on")
+    parser.add_argument("--duration", type=float, metavar="S", help="listen at most this long")
+    parser.add_argument(
+        "--idle", type=float, metavar="S",
+        help="stop once SimTruth has been silent this long (after the first one)",
+    )  # fmt: skip
+    parser.add_argument("--json", metavar="OUT", help="also write the report as JSON")
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    collector = ScoreCollector()
+    if args.log:
+        for frame in iter_log(args.log, SCORED_IDS):
+            collector.add(frame)
+        source = str(args.log)
+    else:
+        if args.duration is None and args.idle is None:
+            raise ConfigError("score", "--duration", "give --duration or --idle for a live bus")
+        listen(collector, args.bus, args.duration, args.idle)
+        source = args.bus
+    report = collector.report(source)
+    print(summary_line(report))
+    if args.json:
+        Path(args.json).write_text(json.dumps(report, indent=1) + "\n")
+    return 0 if collector.score().estimates >= 2 else 1
+
+
+def listen(
+    collector: ScoreCollector, bus_spec: str, duration_s: float | None, idle_s: float | None
+) -> None:
+    """Collect from ``bus_spec`` until ``duration_s`` passed, SIGTERM/SIGINT, or ``idle_s``."""
+    interface, sep, channel = bus_spec.partition(":")
+    if not sep or not interface or not channel:
+        raise ConfigError("--bus", bus_spec, "expected INTERFACE:CHANNEL, e.g. socketcan:vcan0")
+    filters = [{"can_id": i, "can_mask": 0x7FF, "extended": False} for i in SCORED_IDS]
+    try:
+        bus = can.Bus(interface=interface, channel=channel, can_filters=filters)
+    except (can.CanError, OSError, ValueError) as exc:
+        raise BusError(f"cannot open {bus_spec}: {exc}") from None
+    stop = threading.Event()
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    signal.signal(signal.SIGINT, lambda *_: stop.set())
+    started = time.monotonic()
+    last_truth_at: float | None = None
+    log.info("scoring on %s", bus_spec)
+    try:
+        while not stop.is_set():
+            now = time.monotonic()
+            if duration_s is not None and now - started >= duration_s:
+                break
+            if idle_s is not None and last_truth_at is not None and now - last_truth_at > idle_s:
+                break
+            try:
+                msg = bus.recv(timeout=0.1)
+            except can.CanOperationError as exc:  # e.g. the link went down: keep listening
+                log.warning("receive failed: %s", exc)
+                stop.wait(0.1)
+                continue
+            if msg is None:
+                continue
+            truth_before = collector.truth_frames
+            collector.add(msg)
+            if collector.truth_frames != truth_before:
+                last_truth_at = time.monotonic()
+    finally:
+        bus.shutdown()
+
+
+def summary_line(report: dict[str, Any]) -> str:
+    score = report["score"]
+
+    def fmt(value: float | None) -> str:
+        return "nan" if value is None else f"{value:.4f}"
+
+    return (
+        f"theta ISE {fmt(score['ise_theta'])} s, RMS error {fmt(score['rms_theta_error'])}, "
+        f"final error {fmt(score['final_theta_error'])} over {score['estimates']} estimates "
+        f"({score['duration_s']:.1f} s); {report['truth_frames']} SimTruth, "
+        f"{report['estimate_frames']} RoadEstimate, {report['status_frames']} EstimatorStatus, "
+        f"bad {sum(report['bad_frames'].values())}"
+    )

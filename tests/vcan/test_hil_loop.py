@@ -1,0 +1,65 @@
+"""HIL: virtual ECU, gateway and scorer as three processes on vcan0, the paper scenario.
+
+The ECU plays ``paper_100hz`` (the paper's scenario with wheel speed and torque at 100 Hz) in real
+time, the gateway runs ``configs/hil/gateway_100hz.yaml`` (loop 100 Hz instead of 1 kHz: rates are
+lowered because inside the emulated VM Python is 13-50x slower), and ``roadest-can score`` scores
+the RoadEstimate frames against the SimTruth frames it receives from the bus.
+
+The ISE bound. The same ECU traffic replayed through the same gateway config (``roadest-can ecu
+--scenario paper_100hz --log`` then ``roadest-can replay``, no bus, exact timing) scores 0.25;
+the 1 kHz paper run on the in-process bus scores 0.03-0.1, the 100 Hz inputs cost the rest. Live
+on vcan the estimates lag the truth by the gateway's latency and the ticks are not on the
+replay's grid: natively that adds little; under TCG the VM run measured ISE_VM_MEASURED. The
+bound ISE_BOUND is about twice the worst of those, so a slow emulator does not fail the test,
+while a broken link (estimates not following the theta steps: holding theta = 1 scores 2.1,
+a gateway that never starts the filter the same) fails it by far.
+"""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from hil_helpers import SCORER_READY, Procs, gateway_config
+
+pytestmark = pytest.mark.vcan
+
+ISE_BOUND = 0.6  #: s; see the module docstring
+#: s, a quarter of the theta range of the scenario (1 .. 1.67) at the end, on snow
+FINAL_ERROR_BOUND = 0.17
+
+
+@pytest.fixture
+def procs(tmp_path):
+    started = Procs(tmp_path)
+    yield started
+    started.close()
+
+
+def test_ecu_gateway_and_scorer_processes_meet_the_ise_bound(procs, tmp_path):
+    gateway = procs.gateway(gateway_config(tmp_path))
+    report = tmp_path / "score.json"
+    scorer = procs.roadest(
+        "score", "score", "--bus", "socketcan:vcan0", "--idle", "3", "--duration", "300",
+        "--json", str(report),
+    )  # fmt: skip
+    scorer.wait_for(SCORER_READY)
+    ecu = procs.roadest("ecu", "ecu", "--scenario", "paper_100hz", "--bus", "socketcan:vcan0")
+    assert ecu.wait_exit(300) == 0, ecu.text()
+    assert scorer.wait_exit(60) == 0, scorer.text()
+    assert gateway.alive(), gateway.text()
+    assert gateway.stop() == 0, gateway.text()
+
+    result = json.loads(report.read_text())
+    score = result["score"]
+    print(f"HIL loop: {scorer.text().strip().splitlines()[-1]}")
+    # the whole 12 s run was seen, at the 100 Hz truth rate and the 10 ms estimate cycle
+    assert result["truth_frames"] >= 0.95 * 1201
+    assert result["truth_span_s"] >= 11.5
+    assert score["estimates"] >= 0.8 * 1200  # the VM's loop may run late; most still go out
+    assert result["bad_frames"] == {}
+    assert score["ise_theta"] < ISE_BOUND
+    assert score["final_theta_error"] < FINAL_ERROR_BOUND
+    # the gateway accepted the ECU's frames and rejected none of them
+    stopped = gateway.text().splitlines()[-1]
+    assert "rejected=none" in stopped and "ignored=0" in stopped, stopped
