@@ -11,9 +11,9 @@ wheel-speed sample is an EKF measurement update at its time; the tick then predi
 frame that reaches the live loop a little after its timestamp is still applied at its own time and
 live and replay run the filter on the same sample times. The estimator runs only while both
 inputs are fresh: if wheel speed or torque goes stale, the filter stops (theta held at its last
-value) and the status says why. When the inputs return within ``OutputConfig.max_gap_s`` the filter goes on
-across the gap (predicting with the last torque); after a longer gap it restarts from the held
-theta, since its speed and bristle states are no longer worth keeping.
+value) and the status says why. When the inputs return within ``OutputConfig.max_gap_s`` the
+filter goes on across the gap (predicting with the last torque); after a longer gap it restarts
+from the held theta, since its speed and bristle states are no longer worth keeping.
 """
 
 from __future__ import annotations

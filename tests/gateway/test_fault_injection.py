@@ -1,4 +1,4 @@
-"""Faults injected by the virtual ECU: the estimate barely moves and the counters say what happened."""
+"""Faults injected by the virtual ECU: the estimate barely moves, the counters say what happened."""
 
 from __future__ import annotations
 

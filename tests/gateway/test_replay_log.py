@@ -54,7 +54,7 @@ def test_replay_writes_estimates_at_their_cycle_times(make_log, config, tmp_path
     assert set(ids) == {0x300, 0x301}
     assert len(road) == pytest.approx(report.log_duration_s / 0.010, abs=2)
     assert len(status) == pytest.approx(report.log_duration_s / 0.100, abs=2)
-    steps = {round(b - a, 6) for a, b in zip(road, road[1:])}
+    steps = {round(b - a, 6) for a, b in zip(road, road[1:], strict=False)}
     assert steps == {0.01}
     with est.open() as f:
         rows = list(csv.DictReader(f))
