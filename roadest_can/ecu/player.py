@@ -5,7 +5,7 @@ from __future__ import annotations
 import logging
 import threading
 import time
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 
 import can
@@ -27,14 +27,17 @@ def play_realtime(
     frames: Iterable[can.Message],
     bus: can.BusABC,
     stop: threading.Event | None = None,
-    clock=time.monotonic,
+    clock: Callable[[], float] = time.monotonic,
+    max_late_s: float = 0.005,
 ) -> dict[str, int]:
     """Send each frame at its timestamp relative to the first one, on absolute deadlines.
 
-    Frames due at the same instant go out back to back; a send failure (bus down, ENOBUFS) is
-    counted and logged, never fatal: the ECU keeps its schedule, as a real one does.
+    Frames due at the same instant go out back to back. A frame more than ``max_late_s`` late
+    (the player was descheduled) is skipped, not sent in a burst: a real ECU samples when it
+    runs, so a burst of old samples stamped "now" would be physics no sensor produces. A send
+    failure (bus down, ENOBUFS) is counted and logged, never fatal: the ECU keeps its schedule.
     """
-    counts = {"sent": 0, "send_errors": 0}
+    counts = {"sent": 0, "send_errors": 0, "late_skipped": 0}
     start = None
     t_first = 0.0
     for msg in frames:
@@ -44,6 +47,9 @@ def play_realtime(
             start, t_first = clock(), msg.timestamp
         due = start + (msg.timestamp - t_first)
         remaining = due - clock()
+        if remaining < -max_late_s:
+            counts["late_skipped"] += 1
+            continue
         if remaining > 0:
             if stop is not None:
                 if stop.wait(remaining):
