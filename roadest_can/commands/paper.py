@@ -16,9 +16,9 @@ import time
 from pathlib import Path
 
 from roadest_can.errors import ConfigError
-from roadest_can.estimators.config import KINDS, EstimatorConfig
+from roadest_can.estimators.config import EstimatorConfig
 from roadest_can.experiments.ki_table import load_ki_table, write_ki_table
-from roadest_can.experiments.paper import COMPARISON_SCENARIOS, execute, plan
+from roadest_can.experiments.paper import BEYOND, COMPARISON_SCENARIOS, execute, plan
 from roadest_can.experiments.report import (
     check_claims,
     write_figures,
@@ -31,9 +31,6 @@ from roadest_can.physics.scenario import load_scenario
 from roadest_can.resources import config_path
 
 log = logging.getLogger(__name__)
-
-#: the estimator kinds beyond the paper (everything the factory has that the paper does not)
-BEYOND = tuple(k for k in KINDS if k not in ("pi_ekf", "passivity", "augmented_ekf"))
 
 
 def add_subparser(subparsers: argparse._SubParsersAction) -> None:
@@ -89,8 +86,8 @@ def run(args: argparse.Namespace) -> int:
         table = load_ki_table(args.ki_table or config_path("ki_table.yaml"))
     the_plan = plan(table, range(seeds), COMPARISON_SCENARIOS, BEYOND)
     records, traces = execute(the_plan, workers=args.workers)
-    figure_files = write_figures(out, the_plan, traces, table, BEYOND)
-    claims = check_claims(records, BEYOND)
+    figure_files = write_figures(out, the_plan, traces, table, tuple(BEYOND))
+    claims = check_claims(records, tuple(BEYOND))
     command = _command_line(args)
     meta: dict[str, object] = {
         "command": command,

@@ -14,7 +14,7 @@ The experiments (``plan``):
 * Fig. 7-9: PI-EKF at R = 0.1 with the K_I tuned for R = 0.1, 1 and 0.01 (the filter's own R is
   the true 0.1; only the gain is mistuned, as in the paper).
 * Every estimator kind (PI-EKF sign-correct and paper-literal, passivity, augmented EKF, the
-  beyond-paper adaptive EKF) on every comparison scenario at R = 0.1.
+  beyond-paper estimators of ``BEYOND``) on every comparison scenario at R = 0.1.
 """
 
 from __future__ import annotations
@@ -22,10 +22,11 @@ from __future__ import annotations
 import dataclasses
 import logging
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from functools import lru_cache
+from typing import Any
 
 import numpy as np
 
@@ -41,6 +42,17 @@ log = logging.getLogger(__name__)
 
 PAPER_R = 0.1  #: (rad/s)^2, the noise of the paper's Fig. 5 and 7-9
 MISTUNED_FOR = (1.0, 0.01)  #: Fig. 8 and 9: K_I tuned for ten times more / less noise
+#: beyond-paper estimators compared at R = 0.1: record label -> EstimatorConfig mapping.
+#: ``adaptive_ekf`` is the factory's defaults. ``adaptive_ekf_tuned`` changes one number, the
+#: prior variance of theta: 0.003 (theta0 = 1 +- 0.055) instead of 0.25 (+- 0.5), with which theta
+#: wanders while it is still unobservable at the start. Chosen on noise seeds 100-102 (not the
+#: records' seeds) over q_theta in {0.003, 0.005, 0.01} x p_theta0 in {0.003, 0.01, 0.03} as the
+#: one with the smallest worst-case ISE ratio to the PI-EKF over the paper, traction, ice-patch,
+#: 100 Hz and standstill scenarios (the adaptive inflation of q_theta covers the jumps).
+BEYOND: dict[str, dict[str, Any]] = {
+    "adaptive_ekf": {"kind": "adaptive_ekf"},
+    "adaptive_ekf_tuned": {"kind": "adaptive_ekf", "p_theta0": 0.003, "q_theta": 0.003},
+}
 COMPARISON_SCENARIOS = (
     "paper",
     "paper_100hz",
@@ -131,7 +143,7 @@ def plan(
     table: KiTable,
     seeds: Sequence[int],
     scenarios: Sequence[str] = COMPARISON_SCENARIOS,
-    beyond: Sequence[str] = ("adaptive_ekf",),
+    beyond: Mapping[str, Mapping[str, Any]] | None = None,
 ) -> Plan:
     """The list of runs (module doc); ``table`` gives K_I for each R."""
     low_r = table.points[0].R
@@ -148,7 +160,9 @@ def plan(
         ("passivity", EstimatorConfig(kind="passivity", noise_variance=PAPER_R), None),
         ("augmented_ekf", EstimatorConfig(kind="augmented_ekf", noise_variance=PAPER_R), None),
     ]
-    kinds += [(k, EstimatorConfig(kind=k, noise_variance=PAPER_R), None) for k in beyond]
+    for label, overrides in (BEYOND if beyond is None else beyond).items():
+        config = EstimatorConfig.from_mapping({**overrides, "noise_variance": PAPER_R}, label)
+        kinds.append((label, config, None))
     for scenario in scenarios:
         for label, config, tuned_for in kinds:
             specs.append(RunSpec(label, config, scenario, PAPER_R, tuned_for))

@@ -153,6 +153,28 @@ def _slower(a: RunRecord, b: RunRecord) -> bool | None:
     return ta > tb
 
 
+#: a tuned point whose ISE is this many times the median of its neighbours' is flagged
+OUTLIER_FACTOR = 3.0
+
+
+def ki_table_section(table: KiTable) -> list[str]:
+    """The K_I table as markdown, with points that break the curve flagged."""
+    lines = [
+        f"K_I unit: {table.k_i_unit}. Made by `{table.command}`.",
+        "",
+        "| R | K_I | mean ISE | note |",
+        "|---|---|---|---|",
+    ]
+    pts = table.points
+    for i, p in enumerate(pts):
+        neighbours = [q.ise_theta for q in pts[max(i - 1, 0) : i + 2] if q is not p]
+        note = ""
+        if neighbours and p.ise_theta > OUTLIER_FACTOR * float(sorted(neighbours)[0]):
+            note = f"outlier: mean ISE {p.ise_theta / min(neighbours):.0f}x the best neighbour's"
+        lines.append(f"| {p.R:.4g} | {p.K_I:.4g} | {p.ise_theta:.4g} | {note} |")
+    return lines
+
+
 _COLUMNS = (
     ("estimator", "estimator", None),
     ("scenario", "scenario", None),
@@ -227,6 +249,10 @@ def write_markdown(
         "| claim | measured | verdict |",
         "|---|---|---|",
         *(f"| {c.claim} | {c.measured} | {verdict[c.holds]} |" for c in claims),
+        "",
+        "## The K_I table (Fig. 6)",
+        "",
+        *ki_table_section(table),
         "",
         "## All runs",
         "",
