@@ -10,6 +10,8 @@ does not affect omega, so no special handling is needed for traction; at standst
 grows by ``q_theta`` and the confidence drops. ``observable`` reports whether
 ``|d omega'/d theta|`` is above the configured threshold; below it the theta row of the gain is
 set to zero (a Schmidt-Kalman "consider" update) so that theta is held instead of wandering.
+A brake torque holds a stopped wheel (brake lock, as in :mod:`roadest_can.estimators.discretise`):
+omega is held at 0 and not observable.
 Numpy 4x4 algebra: this baseline is not on the benchmarked hot path.
 """
 
@@ -109,6 +111,8 @@ class AugmentedEkf:
         # Joseph form with H = e_1: P - K a^T - a K^T + S K K^T (symmetric, PSD for any K)
         Pn = P - np.outer(K, a) - np.outer(a, K) + S * np.outer(K, K)
         xn = self._xa + K * e
+        if self._u < 0.0 and xn[1] < 0.0:
+            xn[1] = 0.0  # a brake cannot turn the wheel backwards
         lo, hi = self.theta_bounds
         if not lo <= xn[3] <= hi:
             # clamp theta and drop the part of its covariance that pushed it out (anti-windup)
@@ -130,6 +134,10 @@ class AugmentedEkf:
             A = np.array(lin.dfdx)
             G = np.array(lin.dfdtheta)
             f = np.array(lin.f)
+            if u < 0.0 and w <= 0.0 and f[1] <= 0.0:  # brake lock (discretise module doc)
+                w = 0.0
+                A[1, :] = 0.0
+                G[1] = f[1] = 0.0
             stiff = float(np.max(np.abs(np.diag(A))))
             h = min(remaining, self.max_substep_s)
             if h * stiff > STIFF_LIMIT:
@@ -142,7 +150,9 @@ class AugmentedEkf:
             F[:3, 3] = B @ G
             v, w, z = (np.array([v, w, z]) + B @ f).tolist()
             P = F @ P @ F.T + self.q * h
-            self._g1 = lin.dfdtheta[1]
+            self._g1 = float(G[1])
+            if u < 0.0 and w < 0.0:
+                w, self._g1 = 0.0, 0.0  # the brake locks the wheel instead of reversing it
         self._t = t
         self._commit(np.array([v, w, z, th]), 0.5 * (P + P.T), w)
 

@@ -3,7 +3,9 @@
 ``kind`` selects the estimator: ``pi_ekf`` (the paper's, with the sign-correct integral term by
 default), ``passivity`` (the reconstructed baseline of the paper's ref. [1]), ``augmented_ekf``
 (theta as a random-walk state) and ``adaptive_ekf`` (beyond the paper: the augmented EKF with an
-innovation-driven theta process noise, see :mod:`roadest_can.estimators.adaptive_ekf`).
+innovation-driven theta process noise, see :mod:`roadest_can.estimators.adaptive_ekf`) and
+``change_ekf`` (beyond the paper: augmented EKF with a CUSUM road-change detector and an
+innovation-based noise estimate, :mod:`roadest_can.estimators.change_ekf`).
 
 Every gain is rate independent: ``K_I`` is per the paper's 1 ms sample and scaled by the actual
 measurement interval, process noises are continuous-time spectral densities, observer gains are
@@ -19,13 +21,14 @@ from typing import Any
 from roadest_can.errors import ConfigError
 from roadest_can.estimators.augmented_ekf import AugmentedEkf
 from roadest_can.estimators.base import Estimator
+from roadest_can.estimators.change_ekf import ChangeEkf
 from roadest_can.estimators.passivity import PassivityObserver
 from roadest_can.estimators.pi_ekf import PiEkf
 from roadest_can.physics.params import VehicleParams
 from roadest_can.resources import config_path
 from roadest_can.typed_config import build
 
-KINDS = ("pi_ekf", "passivity", "augmented_ekf", "adaptive_ekf")
+KINDS = ("pi_ekf", "passivity", "augmented_ekf", "adaptive_ekf", "change_ekf")
 SENSITIVITIES = ("signed", "paper")
 SOURCE = "estimator config"
 
@@ -38,6 +41,19 @@ class PassivityGains:
     l_v: float = 0.0  #: m/s^2 per rad/s, v output injection
     l_z: float = 0.0  #: m/s per rad/s, z output injection
     gamma: float = 1.0  #: theta adaptation gain, 1/(rad^2/s^3) (tuned at R = 0.1; 10 noise-free)
+
+
+@dataclass(frozen=True)
+class ChangeEkfGains:
+    """Settings of ``change_ekf`` (:mod:`roadest_can.estimators.change_ekf`)."""
+
+    q_theta: float = 5e-3  #: 1/s, theta random-walk density between road changes
+    p_theta0: float = 0.003  #: initial theta variance
+    cusum_drift: float = 0.35  #: k, per measurement, in innovation standard deviations
+    cusum_threshold: float = 15.0  #: h, CUSUM alarm level
+    jump_variance: float = 0.3  #: theta variance added at a detected road change
+    p_theta_max: float = 0.003  #: theta variance where the random walk pauses
+    noise_window_s: float = 2.0  #: s, averaging of the innovation-based R estimate (0: fixed R)
 
 
 @dataclass(frozen=True)
@@ -66,6 +82,7 @@ class EstimatorConfig:
     adaptive_window_s: float = 0.05  #: adaptive_ekf: s, averaging of the normalised innovation
     adaptive_q_max: float = 0.5  #: adaptive_ekf: 1/s, largest inflated q_theta
     passivity: PassivityGains = field(default_factory=PassivityGains)
+    change: ChangeEkfGains = field(default_factory=ChangeEkfGains)
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
@@ -115,6 +132,13 @@ class EstimatorConfig:
         for key in ("l_omega", "gamma"):
             if not getattr(gains, key) > 0:
                 raise ConfigError(SOURCE, f"passivity.{key}", "must be > 0")
+        change = self.change
+        for key in ("p_theta0", "cusum_threshold", "p_theta_max"):
+            if not getattr(change, key) > 0:
+                raise ConfigError(SOURCE, f"change.{key}", "must be > 0")
+        for key in ("q_theta", "cusum_drift", "jump_variance", "noise_window_s"):
+            if not getattr(change, key) >= 0:
+                raise ConfigError(SOURCE, f"change.{key}", "must be >= 0")
 
     @classmethod
     def from_mapping(cls, mapping: Any, source: object = SOURCE) -> EstimatorConfig:
@@ -165,6 +189,15 @@ def make_estimator(config: EstimatorConfig, params: VehicleParams) -> Estimator:
     }  # fmt: skip
     if c.kind == "augmented_ekf":
         return AugmentedEkf(params, **ekf_args)
+    if c.kind == "change_ekf":
+        g = c.change
+        return ChangeEkf(
+            params, noise_variance=c.noise_variance, q_c=q_c, q_theta=g.q_theta, p0=p0,
+            p_theta0=g.p_theta0, cusum_drift=g.cusum_drift, cusum_threshold=g.cusum_threshold,
+            jump_variance=g.jump_variance, p_theta_max=g.p_theta_max,
+            noise_window_s=g.noise_window_s,
+            observability_tau_s=c.observability_tau_s, **common,
+        )  # fmt: skip
     from roadest_can.estimators.adaptive_ekf import AdaptiveEkf
 
     return AdaptiveEkf(

@@ -15,7 +15,9 @@ adaptation has the right sign under braking and traction and stops at zero slip 
 below ``observability_threshold`` it is switched off altogether (theta held). Between samples the
 measurement is held (ZOH) and the observer ODE is integrated with RK4 in substeps of at most
 ``max_substep_s`` (and ``h * c <= 1`` for the stiff bristle mode), so it is rate independent.
-There is no covariance: ``P`` is reported as zeros and ``theta_std`` from a windowed statistic of
+A brake torque holds a stopped wheel: while ``u < 0`` and ``omega_hat <= 0`` with ``omega_hat'``
+not positive, ``omega_hat`` is held at 0 and ``phi = 0`` (theta held, not observable). There is no
+covariance: ``P`` is reported as zeros and ``theta_std`` from a windowed statistic of
 the adaptation (the RMS of ``theta_hat`` about its running mean, time constant ``stat_tau_s``).
 """
 
@@ -98,16 +100,13 @@ class PassivityObserver:
         force = p.Fn * (p.sigma0 * z + p.sigma1 * zdot + p.sigma2 * vr)
         e = y - w
         phi = p.r * p.Fn * p.sigma1 * a * z / p.J
+        wdot = (self._u - p.r * force - p.sigma_omega * w) / p.J + self.l_omega * e
+        if self._u < 0.0 and w <= 0.0 and wdot <= 0.0:
+            wdot = phi = 0.0  # brake lock: omega held at 0, theta has no effect on it
         self._phi = phi
         adapt = abs(phi) >= self.observability_threshold and self._settled
         dth = self.gamma * phi * e if adapt else 0.0
-        return (
-            force / p.m + self.l_v * e,
-            (self._u - p.r * force - p.sigma_omega * w) / p.J + self.l_omega * e,
-            zdot + self.l_z * e,
-            dth,
-            th * a + beta,
-        )
+        return (force / p.m + self.l_v * e, wdot, zdot + self.l_z * e, dth, th * a + beta)
 
     def _advance(self, t: float, dt: float) -> None:
         s, y = self._s, self._y
@@ -129,7 +128,8 @@ class PassivityObserver:
                 a + h / 6.0 * (b + 2.0 * c + 2.0 * d + e)
                 for a, b, c, d, e in zip(s, k1[:4], k2[:4], k3[:4], k4[:4], strict=True)
             )  # type: ignore[assignment]
-            s = (s[0], s[1], s[2], min(max(s[3], lo), hi))
+            w_new = 0.0 if self._u < 0.0 and s[1] < 0.0 else s[1]  # a brake does not reverse
+            s = (s[0], w_new, s[2], min(max(s[3], lo), hi))
         if all(math.isfinite(q) for q in s):
             self._s = s
         else:  # cannot happen with bounded gains; keep the last good state rather than NaN

@@ -145,7 +145,10 @@ class PiEkf:
             p12 - k1 * a2 - a1 * k2 + S * k1 * k2,
             p22 - 2.0 * k2 * a2 + S * k2 * k2,
         )
-        x = (v + k0 * e, w + k1 * e, z + k2 * e)
+        w_post = w + k1 * e
+        if self._u < 0.0 and w_post < 0.0:
+            w_post = 0.0  # a brake cannot turn the wheel backwards (discretise: brake lock)
+        x = (v + k0 * e, w_post, z + k2 * e)
         psi = s1  # d omega_prior / d theta
         # integral term, eq. (19)
         dt_meas = t - self._t_meas
