@@ -190,12 +190,12 @@ def make_estimator(config: EstimatorConfig, params: VehicleParams) -> Estimator:
     if c.kind == "augmented_ekf":
         return AugmentedEkf(params, **ekf_args)
     if c.kind == "change_ekf":
-        g = c.change
+        cg = c.change
         return ChangeEkf(
-            params, noise_variance=c.noise_variance, q_c=q_c, q_theta=g.q_theta, p0=p0,
-            p_theta0=g.p_theta0, cusum_drift=g.cusum_drift, cusum_threshold=g.cusum_threshold,
-            jump_variance=g.jump_variance, p_theta_max=g.p_theta_max,
-            noise_window_s=g.noise_window_s,
+            params, noise_variance=c.noise_variance, q_c=q_c, q_theta=cg.q_theta, p0=p0,
+            p_theta0=cg.p_theta0, cusum_drift=cg.cusum_drift, cusum_threshold=cg.cusum_threshold,
+            jump_variance=cg.jump_variance, p_theta_max=cg.p_theta_max,
+            noise_window_s=cg.noise_window_s,
             observability_tau_s=c.observability_tau_s, **common,
         )  # fmt: skip
     from roadest_can.estimators.adaptive_ekf import AdaptiveEkf
