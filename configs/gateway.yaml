@@ -16,7 +16,7 @@ loop:
 outputs:
   road_estimate_period_s: 0.010      # RoadEstimate, GenMsgCycleTime 10 ms
   estimator_status_period_s: 0.100   # EstimatorStatus, GenMsgCycleTime 100 ms
-  converged_theta_std: 0.05          # status CONVERGING while theta_std is above
+  converged_theta_std: 0.08          # status CONVERGING while theta_std is above
 
 state:
   file: null                  # default $STATE_DIRECTORY/theta-state.json under systemd
@@ -25,7 +25,7 @@ state:
 vehicle: null                 # vehicle parameter YAML; default configs/vehicle.yaml
 
 estimator:                    # roadest_can/estimators/config.py
-  kind: pi_ekf
+  kind: change_ekf          # PI-EKF in spirit, theta as a state + road-change detector (docs/estimators.md); pi_ekf = the paper's
   noise_variance: 0.1         # R of the wheel-speed measurement, (rad/s)^2; K_I from configs/ki_table.yaml
 
 inputs:                       # roadest_can/gateway/inputs.py

@@ -56,7 +56,7 @@ class OutputConfig:
     road_estimate_period_s: float = 0.010  #: GenMsgCycleTime of RoadEstimate
     estimator_status_period_s: float = 0.100  #: GenMsgCycleTime of EstimatorStatus
     fd: bool = False  #: send our frames as CAN FD (the bus must be fd too)
-    converged_theta_std: float = 0.05  #: status CONVERGING while theta_std is above this
+    converged_theta_std: float = 0.08  #: status CONVERGING while theta_std is above this
     #: s; inputs back within this gap: the filter goes on; after a longer one it restarts
     max_gap_s: float = 0.5
 

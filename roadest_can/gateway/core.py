@@ -115,9 +115,9 @@ class GatewayCore:
             pending.sort(key=_sample_time)
         for sample in pending:
             self._apply(sample)
-        validity = self.gate.validity(t_s)
+        gate = self.gate
         est = self.estimator
-        if self._running and validity.omega.fresh and validity.torque.fresh:
+        if self._running and gate.fresh("omega", t_s) and gate.fresh("torque", t_s):
             # Predict to the tick, but never past the newest sample: a frame that arrives after
             # this tick, stamped before it, must still find the filter at or before its time
             # (live, frames arrive late by the receive latency; replay never sees that).
@@ -135,7 +135,7 @@ class GatewayCore:
             self._next_estimate_s = _next_due(
                 self._next_estimate_s, self.outputs.road_estimate_period_s, t_s
             )
-            estimate = self._estimate(t_s, validity.status)
+            estimate = self._estimate(t_s, gate.validity(t_s).status)
             self.last = estimate
             out.append(self.encoder.road_estimate(
                 t_s, estimate.theta, estimate.mu_max, estimate.v_est_m_s,
@@ -147,11 +147,11 @@ class GatewayCore:
                 self._next_status_s, self.outputs.estimator_status_period_s, t_s
             )
             groups = self.gate.rejections_by_group()
-            est = self.last
+            last = self.last
             out.append(self.encoder.estimator_status(
                 t_s,
-                est.theta_std if est is not None else 0.0,
-                est.innovation if est is not None else 0.0,
+                last.theta_std if last is not None else 0.0,
+                last.innovation if last is not None else 0.0,
                 groups["format"], groups["e2e"], groups["value"], self.overruns,
             ))  # fmt: skip
         if self.outputs.fd:
@@ -177,7 +177,7 @@ class GatewayCore:
                 self._torque_seen = True
                 return
             self._omega_rad_s = sample.value
-            if not (self._torque_seen and self.gate.validity(sample.t_s).torque.fresh):
+            if not (self._torque_seen and self.gate.fresh("torque", sample.t_s)):
                 return  # no torque, no model: hold
             if self._running:
                 est.update(max(sample.t_s, est.t_s), sample.value)
@@ -212,7 +212,7 @@ class GatewayCore:
 
     def _estimate(self, t_s: float, input_status: Status) -> Estimate:
         p = self.params
-        if self._running and input_status is not Status.SENSOR_TIMEOUT:
+        if self._running:  # the filter's state; held at its last sample while an input is stale
             est = self.estimator
             v, omega, z = (float(q) for q in est.x)
             theta = est.theta
@@ -222,9 +222,8 @@ class GatewayCore:
         else:
             omega = self._omega_rad_s if self._omega_rad_s is not None else 0.0
             v = p.r * omega
-            theta = self.estimator.theta if self._running else self._held_theta
-            if theta is None:
-                theta = self.estimator.theta
+            held = self.estimator.theta if self._running else self._held_theta
+            theta = self.estimator.theta if held is None else held
             force = 0.0
             # inputs fresh but no wheel-speed sample since they returned: about to restart
             status = input_status if input_status is not Status.OK else Status.CONVERGING

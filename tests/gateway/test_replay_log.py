@@ -10,8 +10,9 @@ import pytest
 from roadest_can.canlog import iter_log
 from roadest_can.replay import replay
 
-#: measured with the default config (see docs/gateway.md): theta ISE over the 12 s paper run
-ISE_BOUND = {"paper": 0.10, "paper_traction": 0.15, "paper_100hz": 0.40, "ice_patch": 2.5}
+#: theta ISE bounds; measured with the default config (change_ekf, R = 0.1) through replay:
+#: paper 0.021, paper_traction 0.043, paper at 100 Hz 0.057, ice_patch 0.44 (seed of the scenario)
+ISE_BOUND = {"paper": 0.05, "paper_traction": 0.08, "paper_100hz": 0.12, "ice_patch": 0.7}
 
 
 @pytest.mark.parametrize("scenario", ["paper", "paper_traction", "ice_patch"])
