@@ -18,7 +18,13 @@ from pathlib import Path
 from roadest_can.errors import ConfigError
 from roadest_can.estimators.config import EstimatorConfig
 from roadest_can.experiments.ki_table import load_ki_table, write_ki_table
-from roadest_can.experiments.paper import BEYOND, COMPARISON_SCENARIOS, execute, plan
+from roadest_can.experiments.paper import (
+    BEYOND,
+    COMPARISON_SCENARIOS,
+    FIRST_SEED,
+    execute,
+    plan,
+)
 from roadest_can.experiments.report import (
     check_claims,
     write_figures,
@@ -42,6 +48,10 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("--out", type=Path, required=True, help="output directory")
     parser.add_argument("--seeds", type=int, default=10, help="noise seeds per noisy run")
+    parser.add_argument(
+        "--first-seed", type=int, default=FIRST_SEED,
+        help=f"seeds are first-seed, +1, ... (default {FIRST_SEED}: none used for tuning)",
+    )  # fmt: skip
     parser.add_argument("--quick", action="store_true", help="one seed, no re-tuning (< 60 s)")
     parser.add_argument("--retune", action="store_true", help="re-tune K_I first (minutes)")
     parser.add_argument("--workers", type=int, default=2, help="worker processes")
@@ -57,6 +67,8 @@ def _command_line(args: argparse.Namespace) -> str:
         words.append("--quick")
     else:
         words += ["--seeds", str(args.seeds)]
+    if args.first_seed != FIRST_SEED:
+        words += ["--first-seed", str(args.first_seed)]
     if args.retune:
         words.append("--retune")
     if args.ki_table is not None:
@@ -84,7 +96,8 @@ def run(args: argparse.Namespace) -> int:
         write_ki_table(table, out / "ki_table.yaml")
     else:
         table = load_ki_table(args.ki_table or config_path("ki_table.yaml"))
-    the_plan = plan(table, range(seeds), COMPARISON_SCENARIOS, BEYOND)
+    seed_list = list(range(args.first_seed, args.first_seed + seeds))
+    the_plan = plan(table, seed_list, COMPARISON_SCENARIOS, BEYOND)
     records, traces = execute(the_plan, workers=args.workers)
     figure_files = write_figures(out, the_plan, traces, table, tuple(BEYOND))
     claims = check_claims(records, tuple(BEYOND))
@@ -92,12 +105,13 @@ def run(args: argparse.Namespace) -> int:
     meta: dict[str, object] = {
         "command": command,
         "seeds": seeds,
+        "seed_list": seed_list,
         "ki_table": table.as_mapping(),
         "claims": [{"claim": c.claim, "measured": c.measured, "holds": c.holds} for c in claims],
     }
     write_json(out / "results.json", records, meta)
     write_markdown(
-        out / "results.md", records, claims, command=command, seeds=seeds, table=table,
+        out / "results.md", records, claims, command=command, seeds=seed_list, table=table,
         figure_files=figure_files,
     )  # fmt: skip
     for claim in claims:

@@ -48,11 +48,16 @@ MISTUNED_FOR = (1.0, 0.01)  #: Fig. 8 and 9: K_I tuned for ten times more / less
 #: wanders while it is still unobservable at the start. Chosen on noise seeds 100-102 (not the
 #: records' seeds) over q_theta in {0.003, 0.005, 0.01} x p_theta0 in {0.003, 0.01, 0.03} as the
 #: one with the smallest worst-case ISE ratio to the PI-EKF over the paper, traction, ice-patch,
-#: 100 Hz and standstill scenarios (the adaptive inflation of q_theta covers the jumps).
+#: 100 Hz and standstill scenarios (the adaptive inflation of q_theta covers the jumps), with the
+#: estimators of commit 8d086aa (before the brake-lock handling). ``change_ekf`` is the estimators'
+#: beyond-paper filter with its defaults (tuned by its author on seeds 0-4).
 BEYOND: dict[str, dict[str, Any]] = {
     "adaptive_ekf": {"kind": "adaptive_ekf"},
     "adaptive_ekf_tuned": {"kind": "adaptive_ekf", "p_theta0": 0.003, "q_theta": 0.003},
+    "change_ekf": {"kind": "change_ekf"},
 }
+#: first noise seed of the records: disjoint from every seed used for tuning (0-4, 100-102)
+FIRST_SEED = 1000
 COMPARISON_SCENARIOS = (
     "paper",
     "paper_100hz",

@@ -223,7 +223,7 @@ def write_markdown(
     claims: Sequence[Claim],
     *,
     command: str,
-    seeds: int,
+    seeds: Sequence[int],
     table: KiTable,
     figure_files: Sequence[str],
 ) -> Path:
@@ -233,7 +233,8 @@ def write_markdown(
         "",
         f"Made by `{command}`. Generated; do not edit by hand.",
         "",
-        f"Noisy runs are averaged over {seeds} noise seeds (common to all estimators); noiseless "
+        f"Noisy runs are averaged over {len(seeds)} noise seeds ({seeds[0]}..{seeds[-1]}, common "
+        "to all estimators and disjoint from every seed used for tuning); noiseless "
         "runs are run once. K_I comes from the tuned table "
         f"(`{table.command}`, scenario `{table.scenario}`, {len(table.seeds)} seeds); the filters' "
         "own R is the plant's, except in the noiseless runs (R = 0.001, the smallest tuned).",
