@@ -106,17 +106,33 @@ def iter_candump(file: TextIO, ids: Collection[int] | None = None) -> Iterator[F
     With ``ids``, frames whose standard 11-bit id is not in ``ids`` are skipped before their
     payload is parsed (extended, error and FD frames are always parsed: the gate must see and count
     them). Malformed lines raise :class:`LogLineError` naming the line number.
+
+    The common line, a classic data frame with a 3-digit id, is parsed inline (one ``split``, no
+    function call per line); every other line, and any line the inline path cannot read, goes
+    through :func:`parse_line`, which gives the same frame or the error.
     """
     wanted = None if ids is None else {f"{i:03X}" for i in ids if i <= 0x7FF}
+    make = Frame._make
+    fromhex = bytes.fromhex
     for number, line in enumerate(file, 1):
-        if wanted is not None:
-            # "(ts) chan ID#..." : the id sits between the second space and '#'
-            first = line.find(" ")
-            second = line.find(" ", first + 1)
-            hash_at = line.find("#", second + 1)
-            if second > 0 and hash_at - second == 4 and line[hash_at + 1 : hash_at + 2] != "#":
-                if line[second + 1 : hash_at] not in wanted:
+        parts = line.split()
+        if len(parts) == 3:
+            stamp, channel, body = parts
+            if body[3:4] == "#" and body[4:5] not in ("#", "R", "r"):
+                id_text = body[:3]
+                if wanted is not None and id_text not in wanted:
                     continue
+                if stamp[:1] == "(" and stamp[-1:] == ")":
+                    try:
+                        yield make((
+                            float(stamp[1:-1]), int(id_text, 16), fromhex(body[4:]),
+                            False, False, False, False, channel, False, False,
+                        ))  # fmt: skip
+                        continue
+                    except ValueError:
+                        pass  # parse_line below names the problem
+            elif wanted is not None and body[3:5] == "#R" and body[:3] not in wanted:
+                continue
         try:
             frame = parse_line(line)
         except LogLineError as exc:

@@ -11,9 +11,10 @@ protection.
 
 from __future__ import annotations
 
+import functools
 import math
 import os
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 import can
@@ -23,6 +24,7 @@ from cantools.database.can.message import Message
 from roadest_can.errors import FrameError, InvalidInputError
 from roadest_can.protocol.dbc import roadest_db
 from roadest_can.protocol.e2e import COUNTER_MODULUS, default_data_id, profile2_crc, protect
+from roadest_can.protocol.layout import compile_encoder
 from roadest_can.protocol.status import Status
 
 MESSAGES = ("WheelSpeed", "WheelTorque", "RoadEstimate", "EstimatorStatus", "SimTruth")
@@ -35,6 +37,9 @@ class _Out:
     message: Message
     data_id: int
     ranges: dict[str, tuple[float, float]]
+    #: values -> payload: the layout compiled from cantools' definitions (protocol.layout), else
+    #: cantools' own ``encode(strict=True)``; values are range-checked before either
+    encode: Callable[[Mapping[str, float]], bytes]
     counter: int = 0
 
 
@@ -57,7 +62,10 @@ class Encoder:
                 if s.minimum is not None and s.maximum is not None
             }
             data_id = data_ids.get(name, default_data_id(message.frame_id))
-            self._out[name] = _Out(message, data_id, ranges)
+            encode = compile_encoder(message) or functools.partial(
+                message.encode, scaling=True, padding=False, strict=True
+            )
+            self._out[name] = _Out(message, data_id, ranges, encode)
         #: values saturated to their signal range, by "Message.signal"
         self.saturated: dict[str, int] = {}
 
@@ -76,7 +84,7 @@ class Encoder:
                 values[key] = min(max(value, low), high)
         values["crc"] = 0
         values["counter"] = out.counter
-        payload = out.message.encode(values, scaling=True, padding=False, strict=True)
+        payload = out.encode(values)
         data = protect(payload, out.counter, out.data_id)
         out.counter = (out.counter + 1) % COUNTER_MODULUS
         return can.Message(

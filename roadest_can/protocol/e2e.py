@@ -2,10 +2,11 @@
 
 The CRC is ``cantools.autosar.end_to_end.compute_profile2_crc(payload, data_id)``: CRC-8/AUTOSAR
 (polynomial 0x2F, initial value and final XOR 0xFF) over ``payload[1:]`` followed by the data ID.
-Senders call that function directly. The receive path checks several thousand frames a second,
-and cantools' bitwise CRC costs about four times a whole cantools decode; :func:`profile2_crc_fast`
-gets the same number from a 256-entry table built at import from the CRC parameters that cantools
-uses (``crccheck.crc.Crc8Autosar``) and checked there against cantools on known payloads.
+:func:`profile2_crc` calls that function directly. The receive path checks several thousand frames
+a second, and cantools' bitwise CRC costs about four times a whole cantools decode;
+:func:`profile2_crc_fast` gets the same number from a 256-entry table built at import from the CRC
+parameters that cantools uses (``crccheck.crc.Crc8Autosar``) and checked there against cantools on
+known payloads. :func:`protect` (the senders) uses the table too.
 """
 
 from __future__ import annotations
@@ -51,8 +52,10 @@ def profile2_crc_fast(payload: bytes | bytearray, data_id: int) -> int:
 def protect(payload: bytes | bytearray, counter: int, data_id: int) -> bytearray:
     """``payload`` with ``counter`` in the low nibble of byte 1 and the CRC in byte 0."""
     out = bytearray(payload)
+    if len(out) < 2:
+        raise ValueError(f"E2E Profile 2 needs at least 2 bytes, got {len(out)}")
     out[1] = (out[1] & 0xF0) | (counter % COUNTER_MODULUS)
-    out[0] = profile2_crc(out, data_id)
+    out[0] = profile2_crc_fast(out, data_id)
     return out
 
 

@@ -70,14 +70,18 @@ class InputValidity:
 class Freshness:
     """Arrival times of one input's accepted frames."""
 
-    __slots__ = ("config", "last_t_s", "_intervals", "_period_s", "_since_update")
+    __slots__ = ("config", "last_t_s", "_intervals", "_period_s", "_timeout_s", "_since_update")
 
     def __init__(self, config: FreshnessConfig | None = None) -> None:
         self.config = config or FreshnessConfig()
         self.last_t_s: float | None = None
         self._intervals: deque[float] = deque(maxlen=self.config.window)
         self._since_update = 0
-        self._period_s = self._current_period()
+        self._set_period(self._current_period())
+
+    def _set_period(self, period_s: float) -> None:
+        self._period_s = period_s
+        self._timeout_s = self.config.timeout_factor * period_s  # read on every frame
 
     def _current_period(self) -> float:
         cfg = self.config
@@ -96,12 +100,17 @@ class Freshness:
 
     @property
     def timeout_s(self) -> float:
-        return self.config.timeout_factor * self._period_s
+        return self._timeout_s
 
     def is_stale(self, t_s: float) -> bool:
         """True if a frame was seen but none in the last timeout before ``t_s``."""
         last = self.last_t_s
-        return last is not None and t_s - last > self.timeout_s
+        return last is not None and t_s - last > self._timeout_s
+
+    def is_fresh(self, t_s: float) -> bool:
+        """``validity(t_s).fresh`` without building the record."""
+        last = self.last_t_s
+        return last is not None and t_s - last <= self._timeout_s
 
     def observe(self, t_s: float) -> None:
         """Record an accepted frame at ``t_s`` (not earlier than the previous one)."""
@@ -114,7 +123,7 @@ class Freshness:
             # the median is re-taken every few frames (it is on the hot path), always while learning
             if self._since_update >= _UPDATE_EVERY or len(intervals) <= self.config.min_intervals:
                 self._since_update = 0
-                self._period_s = self._current_period()
+                self._set_period(self._current_period())
         self.last_t_s = t_s
 
     def restart(self) -> None:
@@ -123,7 +132,7 @@ class Freshness:
 
     def validity(self, t_s: float) -> InputValidity:
         last = self.last_t_s
-        timeout = self.timeout_s
+        timeout = self._timeout_s
         if last is None:
             return InputValidity(InputState.NEVER_SEEN, None, self._period_s, timeout)
         age = t_s - last

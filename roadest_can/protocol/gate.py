@@ -12,6 +12,7 @@ timestamp, counter, finiteness and range of the used signals.
 from __future__ import annotations
 
 import enum
+import functools
 import logging
 import math
 import os
@@ -34,6 +35,7 @@ from roadest_can.protocol.freshness import (
     InputValidity,
     absent,
 )
+from roadest_can.protocol.layout import compile_decoder
 from roadest_can.protocol.ratelimit import RateLimitedLog
 from roadest_can.protocol.signal_map import InputMap, SignalMap
 from roadest_can.protocol.status import Status
@@ -169,7 +171,13 @@ class _Input:
         self.is_extended = message.is_extended_frame
         self.is_fd = message.is_fd
         self.length = message.length
-        self.decode: Callable[..., Any] = message.decode
+        # the used signals only, by the layout cantools defines (protocol.layout), else cantools
+        used = [name for name, _, _ in fields] + [
+            n for n in (counter_signal, checksum_signal) if n is not None
+        ]
+        self.decode: Callable[[bytes | bytearray], Any] = compile_decoder(
+            message, used
+        ) or functools.partial(message.decode, decode_choices=False)
         self.crc_data_id = crc_data_id
         self.checksum = checksum
         self.checksum_signal = checksum_signal
@@ -309,6 +317,11 @@ class InputGate:
             per_kind[kind] = absent() if inp is None else inp.freshness.validity(t_s)
         return Validity(**per_kind)
 
+    def fresh(self, kind: str, t_s: float) -> bool:
+        """``validity(t_s)`` of input ``kind`` is fresh (the cheap form for the hot path)."""
+        inp = self._by_kind.get(kind)
+        return inp is not None and inp.freshness.is_fresh(t_s)
+
     def rejections_by_group(self) -> dict[str, int]:
         """Rejections summed as ``EstimatorStatus`` counts: ``format``, ``e2e`` and ``value``."""
         groups = {"format": 0, "e2e": 0, "value": 0}
@@ -354,11 +367,12 @@ class InputGate:
             detail = f"{len(data)} bytes, DLC {msg.dlc}, want {inp.length}"
             self._reject(RejectReason.WRONG_DLC, msg, detail)
             return None
-        if inp.crc_data_id is not None and data[0] != profile2_crc_fast(data, inp.crc_data_id):
+        crc_data_id = inp.crc_data_id
+        if crc_data_id is not None and data[0] != profile2_crc_fast(data, crc_data_id):
             self._reject(RejectReason.CRC_MISMATCH, msg, inp.name)
             return None
         try:
-            values = inp.decode(data, decode_choices=False)
+            values = inp.decode(data)
         except Exception as exc:  # cantools raises several types for undecodable payloads
             self._reject(RejectReason.DECODE_ERROR, msg, exc)
             return None
@@ -374,7 +388,7 @@ class InputGate:
             self._reject(RejectReason.TIMESTAMP, msg, f"t={t_s}")
             return None
         if last_t_s is not None and t_s < last_t_s:
-            if last_t_s - t_s > freshness.timeout_s:
+            if last_t_s - t_s > freshness._timeout_s:
                 # the receive clock stepped back (an NTP step, a replay restarting): start this
                 # input afresh rather than block it until the clock catches up
                 freshness.restart()
@@ -385,7 +399,7 @@ class InputGate:
         counter = inp.counter
         count: Any = 0
         if counter is not None:
-            if last_t_s is not None and t_s - last_t_s > freshness.timeout_s:
+            if last_t_s is not None and t_s - last_t_s > freshness._timeout_s:
                 counter.reset()  # after a timeout the sender may have restarted
             count = values.get(inp.counter_signal)
             if count is None:
@@ -395,8 +409,9 @@ class InputGate:
             if verdict not in _ACCEPTED_COUNTER:
                 self._reject(_COUNTER_REJECT[verdict], msg, f"counter {count}")
                 return None
+        fields = inp.fields
         total = 0.0
-        for name, low, high in inp.fields:
+        for name, low, high in fields:
             value = values.get(name)
             if value is None:
                 self._reject(RejectReason.MISSING_SIGNAL, msg, name)
@@ -408,7 +423,7 @@ class InputGate:
                 self._reject(RejectReason.OUT_OF_RANGE, msg, f"{name}={value}")
                 return None
             total += value
-        si = inp.factor * total / len(inp.fields)
+        si = inp.factor * total / len(fields)
         if not math.isfinite(si):  # pragma: no cover - finite inputs and a finite factor
             self._reject(RejectReason.NOT_FINITE, msg, f"{inp.kind}={si}")
             return None
@@ -416,9 +431,10 @@ class InputGate:
             counter.commit(count)
         freshness.observe(t_s)
         self.accepted += 1
-        return InputSample(inp.kind, t_s, si)
+        return _new_sample(InputSample, (inp.kind, t_s, si))  # InputSample(...) without its __new__
 
 
+_new_sample = tuple.__new__
 _ACCEPTED_COUNTER = frozenset(
     {CounterVerdict.INITIAL, CounterVerdict.OK, CounterVerdict.OK_SOME_LOST}
 )

@@ -1,0 +1,170 @@
+"""Signal layouts compiled from the cantools definitions, for the per-frame hot paths.
+
+cantools defines every layout (start bit, length, byte order, sign, scale, offset); this module
+only turns those definitions, once at load time, into a few integer operations per signal:
+``int.from_bytes(payload, "little")``, a shift and a mask, the sign extension, and the scaling
+done by the signal's own cantools conversion (``raw * scale + offset`` on decode,
+``conversion.numeric_scaled_to_raw`` on encode), so the numbers are cantools' to the last bit.
+A whole ``Message.decode`` or ``Message.encode`` checks and converts every signal of the message
+through several layers of calls; the gate needs two or three signals of a 5-byte frame thousands of
+times a second.
+
+Only what is plainly expressible is compiled: little-endian (Intel) integer signals with a linear
+or identity conversion (a value table may be attached: decoding gives the number), in a
+non-multiplexed, non-container message. For anything else :func:`compile_decoder` and
+:func:`compile_encoder` return ``None`` and the caller keeps cantools.
+Each compiled function is checked against cantools on deterministic payloads (or values) as it is
+built; a disagreement raises ``RuntimeError`` (a bug here, never a silent difference).
+"""
+
+from __future__ import annotations
+
+import random
+from collections.abc import Callable, Mapping, Sequence
+
+from cantools.database.can.message import Message
+from cantools.database.can.signal import Signal
+from cantools.database.conversion import (
+    BaseConversion,
+    IdentityConversion,
+    LinearConversion,
+    LinearIntegerConversion,
+    NamedSignalConversion,
+)
+
+Decoder = Callable[[bytes | bytearray], dict[str, float]]
+Encoder = Callable[[Mapping[str, float]], bytes]
+
+#: payloads (decode) or value sets (encode) a compiled function is checked on at build time
+SELF_CHECKS = 64
+
+
+def _simple(signal: Signal) -> bool:
+    return (
+        signal.byte_order == "little_endian"
+        and not signal.is_float
+        and not signal.is_multiplexer
+        and not signal.multiplexer_ids
+        and type(signal.conversion) in _CONVERSIONS
+    )
+
+
+_CONVERSIONS = (
+    IdentityConversion,
+    LinearConversion,
+    LinearIntegerConversion,
+    NamedSignalConversion,
+)
+
+
+def _compilable(message: Message) -> bool:
+    return not message.is_container and not message.is_multiplexed()
+
+
+def compile_decoder(message: Message, names: Sequence[str]) -> Decoder | None:
+    """``payload -> {name: value}`` for ``names`` of ``message``, as ``message.decode`` gives them
+    (``decode_choices=False``); ``None`` when a signal's layout is not compiled (module doc).
+
+    The payload must already have the message's length (the gate checks it first).
+    """
+    if not _compilable(message):
+        return None
+    specs = []
+    for name in dict.fromkeys(names):
+        signal = message.get_signal_by_name(name)
+        if not _simple(signal):
+            return None
+        # the numeric conversion (a value table only adds names, not used with decode_choices=False)
+        conv = BaseConversion.factory(
+            scale=signal.conversion.scale, offset=signal.conversion.offset, is_float=False
+        )
+        identity = type(conv) is IdentityConversion
+        specs.append(
+            (
+                name,
+                signal.start,
+                (1 << signal.length) - 1,
+                (1 << (signal.length - 1)) if signal.is_signed else 0,
+                1 << signal.length,
+                None if identity else conv.scale,
+                None if identity else conv.offset,
+            )
+        )
+    spec_tuple = tuple(specs)
+    from_bytes = int.from_bytes
+
+    def decode(payload: bytes | bytearray) -> dict[str, float]:
+        bits = from_bytes(payload, "little")
+        out: dict[str, float] = {}
+        for name, start, mask, sign, span, scale, offset in spec_tuple:
+            raw = (bits >> start) & mask
+            if raw & sign:
+                raw -= span
+            out[name] = raw if scale is None else raw * scale + offset  # type: ignore[operator]
+        return out
+
+    _check_decoder(message, decode, tuple(s[0] for s in specs))
+    return decode
+
+
+def compile_encoder(message: Message) -> Encoder | None:
+    """``{signal: scaled value} -> payload`` for every signal of ``message``, as
+    ``message.encode(values, scaling=True, padding=False, strict=True)`` gives it for values that
+    pass the strict check (the caller range-checks first); ``None`` when not compiled.
+
+    A missing signal raises ``KeyError``.
+    """
+    if not _compilable(message) or not all(_simple(s) for s in message.signals):
+        return None
+    specs = tuple(
+        (s.name, s.start, (1 << s.length) - 1, s.conversion.numeric_scaled_to_raw)
+        for s in message.signals
+    )
+    length = message.length
+
+    def encode(values: Mapping[str, float]) -> bytes:
+        bits = 0
+        for name, start, mask, to_raw in specs:
+            bits |= (int(to_raw(values[name])) & mask) << start  # int: not a float signal
+        return bits.to_bytes(length, "little")
+
+    return encode if _check_encoder(message, encode) else None
+
+
+def _check_decoder(message: Message, decode: Decoder, names: tuple[str, ...]) -> None:
+    rng = random.Random(message.frame_id)
+    payloads = [bytes(message.length), b"\xff" * message.length]
+    payloads += [rng.randbytes(message.length) for _ in range(SELF_CHECKS)]
+    for payload in payloads:
+        reference = message.decode(payload, decode_choices=False)
+        assert isinstance(reference, dict)
+        ours = decode(payload)
+        for name in names:
+            if ours[name] != reference[name] or type(ours[name]) is not type(reference[name]):
+                raise RuntimeError(
+                    f"compiled decoder of {message.name}.{name} disagrees with cantools on "
+                    f"{payload.hex()}: {ours[name]!r} != {reference[name]!r}"
+                )
+
+
+def _check_encoder(message: Message, encode: Encoder) -> bool:
+    """True when ``encode`` equals cantools on the checks; False when cantools itself refuses a
+    value inside a signal's declared range (a layout this module does not take over)."""
+    rng = random.Random(message.frame_id)
+    for k in range(SELF_CHECKS + 2):
+        values: dict[str, float] = {}
+        for s in message.signals:
+            low = s.minimum if s.minimum is not None else 0.0
+            high = s.maximum if s.maximum is not None else 0.0
+            value = low if k == 0 else high if k == 1 else rng.uniform(low, high)
+            values[s.name] = round(value) if isinstance(s.conversion.scale, int) else value
+        try:
+            reference = message.encode(values, scaling=True, padding=False, strict=True)
+        except Exception:  # noqa: BLE001 - cantools raises several types; it stays in charge
+            return False
+        if encode(values) != reference:
+            raise RuntimeError(
+                f"compiled encoder of {message.name} disagrees with cantools on {values}: "
+                f"{encode(values).hex()} != {reference.hex()}"
+            )
+    return True
