@@ -24,6 +24,7 @@ from hil_helpers import SCORER_READY, Procs, gateway_config
 
 pytestmark = pytest.mark.vcan
 
+SCENARIO_S = 12.0  #: s, duration of paper_100hz
 ISE_BOUND = 0.6  #: s; see the module docstring
 #: s, a quarter of the theta range of the scenario (1 .. 1.67) at the end, on snow
 FINAL_ERROR_BOUND = 0.17
@@ -56,6 +57,13 @@ def test_ecu_gateway_and_scorer_processes_meet_the_ise_bound(procs, tmp_path):
     # the whole 12 s run was seen, at the 100 Hz truth rate and the 10 ms estimate cycle
     assert result["truth_frames"] >= 0.95 * 1201
     assert result["truth_span_s"] >= 11.5
+    # the ECU plays on its own clock; if it cannot keep real time, every frame's time is
+    # stretched against the simulated dynamics and the score means nothing: say so
+    assert result["truth_span_s"] < 1.25 * SCENARIO_S, (
+        f"the virtual ECU took {result['truth_span_s']:.1f} s of wall time for the"
+        f" {SCENARIO_S:.0f} s scenario: this machine is too slow or loaded for it"
+        f" (roadest-can ecu generates the traffic while playing)"
+    )
     assert score["estimates"] >= 0.8 * 1200  # the VM's loop may run late; most still go out
     assert result["bad_frames"] == {}
     assert score["ise_theta"] < ISE_BOUND
