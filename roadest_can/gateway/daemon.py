@@ -131,9 +131,10 @@ class GatewayDaemon:
         finally:
             self.notifier.stopping("stopping")
             self.save_state()
+            final = self.stats_line()  # before the link closes: it would always say bus=DOWN
             self.link.stop()
             self._write_status(ServiceState.STOPPING, time.monotonic())
-            log.info("stopped: %s", self.stats_line())
+            log.info("stopped: %s", final)
             self.notifier.close()
         return 0
 
