@@ -1,9 +1,10 @@
 """What runs inside the guest: PID 1 (busybox sh, POSIX only) and the per-run command script.
 
 PID 1 loads the modules, mounts the host's root read-only over 9p (tag ``hostroot``) with a tmpfs
-overlay on top, mounts the writable 9p share (tag ``share``) at its host path, brings up ``vcan0``
-and ``vcan1`` (MTU 72: CAN FD capable), chroots and runs ``<share>/cmd.sh``. Its exit status is
-written to ``<share>/rc`` and passed to qemu's ``isa-debug-exit`` port before powering off.
+overlay on top (the host's /tmp included: CI may clone there), mounts the writable 9p share (tag
+``share``) at its host path, brings up ``vcan0`` and ``vcan1`` (MTU 72: CAN FD capable), chroots
+and runs ``<share>/cmd.sh``. Its exit status is written to ``<share>/rc`` and passed to qemu's
+``isa-debug-exit`` port before powering off.
 """
 
 from __future__ import annotations
@@ -54,8 +55,9 @@ mount -t proc proc $R/proc && mount -t sysfs sysfs $R/sys && mount -t devtmpfs d
 	|| fail "proc, sys, dev in the new root"
 mkdir -p $R/dev/pts $R/dev/shm
 mount -t devpts devpts $R/dev/pts && mount -t tmpfs tmpfs $R/dev/shm || fail "devpts, shm"
-mount -t tmpfs -o mode=1777 tmpfs $R/tmp && mount -t tmpfs -o mode=0755 tmpfs $R/run \\
-	|| fail "tmp, run"
+# /tmp stays the host's, seen through the overlay (writes land in the tmpfs upper layer): a
+# checkout or venv under /tmp (CI clones there) must be visible in the guest.
+mount -t tmpfs -o mode=0755 tmpfs $R/run || fail "run"
 mkdir -p "$R$SHARE" && mount -t 9p -o trans=virtio,version=9p2000.L,msize=512000 share "$R$SHARE" \\
 	|| fail "9p mount of the share at $SHARE"
 
