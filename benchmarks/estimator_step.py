@@ -1,75 +1,109 @@
-"""Cost of one predict+update (1 ms, paper operating point) per estimator kind, and filterpy's EKF.
+"""Figure 1: one estimator step (predict + update, Jacobians included) against its peers.
 
-    .venv/bin/python benchmarks/estimator_step.py
-
-filterpy's ``ExtendedKalmanFilter`` runs the same model (3 states, one Taylor-2 step, ``H = [0, 1,
-0]``) with numpy matrices; the target is ``pi_ekf <= 1/5`` of its time. Timed with ``timeit``
-(best of 5 repeats of 2000 steps).
+Every estimator runs the paper scenario's decoded inputs (1 kHz: at each sample ``predict(t, u)``
+then ``update(t, omega)``). The PI-EKF's own equations also run through filterpy's
+``ExtendedKalmanFilter`` and through plain numpy (:mod:`benchmarks.baselines`); their estimates
+are compared with the product's step by step.
 """
 
 from __future__ import annotations
 
-import timeit
+from collections.abc import Callable, Sequence
+from typing import Any
 
-import numpy as np
-
+from benchmarks.baselines import FilterpyPiEkf, NumpyPiEkf
+from benchmarks.common import paper_inputs, ratio, side_by_side, vehicle
 from roadest_can.estimators.config import EstimatorConfig, make_estimator
-from roadest_can.physics.lugre import linearise
-from roadest_can.physics.params import load_vehicle_params
+from roadest_can.estimators.pi_ekf import PiEkf
 
-N = 2000
-
-
-def _estimator_step_us(kind: str) -> float:
-    params = load_vehicle_params()
-    est = make_estimator(EstimatorConfig.from_mapping({"kind": kind, "K_I": 0.007}), params)
-    est.reset(0.0, 118.0, v_m_s=30.0)
-    state = {"t": 0.0}
-
-    def step() -> None:
-        t = state["t"] + 1e-3
-        state["t"] = t
-        est.predict(t, -1.8)
-        est.update(t, 118.0 - 0.4 * t)
-
-    return 1e6 * min(timeit.repeat(step, number=N, repeat=5)) / N
+KINDS = ("pi_ekf", "passivity", "augmented_ekf", "change_ekf")
+NOISE_VARIANCE = 0.1  #: (rad/s)^2, the gateway's default R
 
 
-def _filterpy_step_us() -> float:
-    from filterpy.kalman import ExtendedKalmanFilter
-
-    params = load_vehicle_params()
-    ekf = ExtendedKalmanFilter(dim_x=3, dim_z=1)
-    ekf.x = np.array([[30.0], [118.0], [0.0]])
-    ekf.P = np.diag([1.0, 0.1, 1e-4])
-    ekf.R = np.array([[0.1]])
-    h = 1e-3
-    q = np.diag([1e-6, 1e-4, 1e-10]) * h
-    H = np.array([[0.0, 1.0, 0.0]])
-    state = {"t": 0.0}
-
-    def step() -> None:
-        state["t"] += h
-        v, w, z = ekf.x[:, 0]
-        lin = linearise(v, w, z, -1.8, 1.2, params)
-        A, f = np.array(lin.dfdx), np.array(lin.f)
-        ekf.F = np.eye(3) + h * A + 0.5 * h * h * A @ A
-        ekf.Q = q
-        ekf.x = ekf.x + (h * f + 0.5 * h * h * A @ f).reshape(3, 1)
-        ekf.P = ekf.F @ ekf.P @ ekf.F.T + ekf.Q
-        ekf.update(np.array([[118.0 - 0.4 * state["t"]]]), lambda x: H, lambda x: H @ x)
-
-    return 1e6 * min(timeit.repeat(step, number=N, repeat=5)) / N
+def build(kind: str) -> Any:
+    config = EstimatorConfig.from_mapping({"kind": kind, "noise_variance": NOISE_VARIANCE})
+    return make_estimator(config, vehicle())
 
 
-def main() -> int:
-    ref = _filterpy_step_us()
-    print(f"filterpy ExtendedKalmanFilter: {ref:.1f} us per predict+update")
-    for kind in ("pi_ekf", "change_ekf", "augmented_ekf", "passivity"):
-        us = _estimator_step_us(kind)
-        print(f"{kind}: {us:.1f} us per predict+update ({us / ref:.2f} of filterpy)")
-    return 0
+def _runner(est: Any, samples: Sequence[tuple[float, float, float]]) -> Callable[[], None]:
+    t0, _, y0 = samples[0]
+    rest = samples[1:]
+
+    def run() -> None:
+        est.reset(t0, y0)
+        predict, update = est.predict, est.update
+        for t, u, y in rest:
+            predict(t, u)
+            update(t, y)
+
+    return run
 
 
-if __name__ == "__main__":
-    raise SystemExit(main())
+def trajectories(
+    samples: Sequence[tuple[float, float, float]],
+) -> dict[str, list[tuple[float, float, float, float]]]:
+    """``(theta, v, omega, z)`` after every step, for the product and both peers."""
+    pi = build("pi_ekf")
+    assert isinstance(pi, PiEkf)
+    out: dict[str, list[tuple[float, float, float, float]]] = {}
+    for name, est in (("pi_ekf", pi), ("numpy", NumpyPiEkf(pi)), ("filterpy", FilterpyPiEkf(pi))):
+        t0, _, y0 = samples[0]
+        est.reset(t0, y0)
+        rows = []
+        for t, u, y in samples[1:]:
+            est.predict(t, u)
+            est.update(t, y)
+            x = est.x if isinstance(est, PiEkf) else est.state
+            rows.append((float(est.theta), float(x[0]), float(x[1]), float(x[2])))
+        out[name] = rows
+    return out
+
+
+def agreement(samples: Sequence[tuple[float, float, float]]) -> dict[str, float]:
+    """Largest absolute differences of theta and of the state between the product and the peers."""
+    runs = trajectories(samples)
+    ours = runs["pi_ekf"]
+    result: dict[str, float] = {"steps": float(len(ours))}
+    for peer in ("filterpy", "numpy"):
+        theirs = runs[peer]
+        result[f"theta_max_abs_diff_vs_{peer}"] = max(
+            abs(a[0] - b[0]) for a, b in zip(ours, theirs, strict=True)
+        )
+        result[f"state_max_abs_diff_vs_{peer}"] = max(
+            abs(a[i] - b[i]) for a, b in zip(ours, theirs, strict=True) for i in (1, 2, 3)
+        )
+    result["final_theta"] = ours[-1][0]
+    return result
+
+
+def run(quick: bool) -> dict[str, Any]:
+    samples = paper_inputs()
+    if quick:
+        samples = samples[:1500]
+    repeat = 2 if quick else 5
+    pi = build("pi_ekf")
+    assert isinstance(pi, PiEkf)
+    fns = {kind: _runner(pi if kind == "pi_ekf" else build(kind), samples) for kind in KINDS}
+    fns["filterpy_ekf"] = _runner(FilterpyPiEkf(pi), samples)
+    fns["numpy_ekf"] = _runner(NumpyPiEkf(pi), samples)
+    best = side_by_side(fns, repeat)
+    steps = len(samples) - 1
+    step_us = {name: 1e6 * t / steps for name, t in best.items()}
+    figures = {
+        name: {
+            "step_us": us,
+            "filterpy_step_us": step_us["filterpy_ekf"],
+            "ratio_to_filterpy": ratio(us, step_us["filterpy_ekf"]),
+            "ratio_to_numpy": ratio(us, step_us["numpy_ekf"]),
+        }
+        for name, us in step_us.items()
+    }
+    pi_ratio = figures["pi_ekf"]["ratio_to_filterpy"]
+    return {
+        "steps": steps,
+        "repeat": repeat,
+        "estimators": figures,
+        "agreement": agreement(samples),
+        "target": "PI-EKF step <= 1/5 of filterpy's, identical estimates",
+        "target_met": pi_ratio <= 0.2,
+    }

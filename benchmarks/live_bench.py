@@ -1,0 +1,195 @@
+"""Figure 4: the live gateway on the in-process virtual bus (python-can ``virtual``).
+
+The real :class:`~roadest_can.gateway.daemon.GatewayDaemon` (1 kHz loop) runs in a thread; a
+sender thread plays the paper scenario's WheelSpeed and WheelTorque frames at 1 kHz each (2 kHz
+input) on absolute deadlines, plus foreign frames when asked; a listener bus records what the
+gateway sends. Measured:
+
+* CPU share of one core: CPU time of the gateway's own two threads (loop and bus receive), read
+  from their thread CPU clocks, over the wall time of the run (the sender is not counted);
+* loop lateness p50/p99/max from the scheduler's ``LatenessStats``;
+* WheelSpeed -> next RoadEstimate latency (send times on the virtual bus), and the age of the
+  newest WheelSpeed when a RoadEstimate goes out;
+* the highest input rate (inputs + foreign) absorbed without a drop: every input frame accepted,
+  no receive-queue overflow;
+* resident memory (VmRSS, VmHWM) of this process, which runs only this benchmark.
+
+On the virtual bus every frame is deep-copied per receiver and filtered in Python, and sender,
+gateway and listener share one interpreter (one GIL), so this is a pessimistic stand-in for
+SocketCAN, where the kernel filters foreign ids. Native vcan is measured by
+``scripts/native_vcan_timing.py`` where one exists.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import threading
+import time
+from typing import Any
+
+import can
+import numpy as np
+
+from benchmarks.common import OUT_DIR, paper_frames
+from roadest_can.gateway.config import load_gateway_config
+from roadest_can.gateway.daemon import GatewayDaemon
+
+ROAD_ESTIMATE_ID = 0x300
+FOREIGN_ID = 0x555
+
+
+def _rss_kb() -> dict[str, int]:
+    out = {}
+    for line in open("/proc/self/status"):
+        if line.startswith(("VmRSS", "VmHWM")):
+            key, value = line.split(":")
+            out[key] = int(value.split()[0])
+    return out
+
+
+def _thread_cpu_s(thread: threading.Thread) -> float:
+    assert thread.ident is not None
+    return time.clock_gettime(time.pthread_getcpuclockid(thread.ident))
+
+
+class _Sender(threading.Thread):
+    """Plays input frames at 1 kHz (both ids per tick) and ``foreign_hz`` foreign frames."""
+
+    def __init__(self, channel: str, duration_s: float, foreign_hz: float) -> None:
+        super().__init__(name="bench-sender", daemon=True)
+        self.bus = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
+        frames = [m for m in paper_frames() if m.arbitration_id in (0x100, 0x101)]
+        self.inputs = frames  # pairs at the same timestamp, torque first
+        self.duration_s = duration_s
+        self.foreign_per_ms = foreign_hz / 1000.0
+        self.sent_inputs = 0
+        self.sent_foreign = 0
+        self.wheel_speed_times: list[float] = []
+        self.elapsed_s = 0.0
+
+    def run(self) -> None:
+        foreign = can.Message(arbitration_id=FOREIGN_ID, data=bytes(8), is_extended_id=False)
+        pairs = itertools.cycle(range(0, len(self.inputs) - 1, 2))
+        started = time.monotonic()
+        due = started
+        owed = 0.0
+        n_ticks = int(self.duration_s * 1000)
+        for _ in range(n_ticks):
+            due += 0.001
+            delay = due - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+            k = next(pairs)
+            for msg in (self.inputs[k], self.inputs[k + 1]):
+                self.bus.send(msg)
+                if msg.arbitration_id == 0x100:
+                    self.wheel_speed_times.append(time.time())
+            self.sent_inputs += 2
+            owed += self.foreign_per_ms
+            while owed >= 1.0:
+                self.bus.send(foreign)
+                self.sent_foreign += 1
+                owed -= 1.0
+        self.elapsed_s = time.monotonic() - started
+        self.bus.shutdown()
+
+
+def run_once(duration_s: float, foreign_hz: float, listen: bool, tag: str) -> dict[str, Any]:
+    channel = f"bench-{tag}-{time.monotonic_ns()}"
+    base = load_gateway_config()
+    config = dataclasses.replace(
+        base,
+        bus=dataclasses.replace(base.bus, interface="virtual", channel=channel),
+        loop=dataclasses.replace(base.loop, stats_interval_s=0.0),
+        state=dataclasses.replace(base.state, file=None,
+                                  status_file=str(OUT_DIR / f"live-status-{tag}.json")),
+    )  # fmt: skip
+    listener = can.Bus(interface="virtual", channel=channel) if listen else None
+    daemon = GatewayDaemon(config, max_runtime_s=duration_s + 1.0)
+    loop = threading.Thread(target=daemon.run, name="gateway-loop", daemon=True)
+    loop.start()
+    deadline = time.monotonic() + 5.0
+    while (daemon.link is None or not daemon.link.wait_open(0.01)) and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert daemon.link is not None and daemon.link._thread is not None
+    rx = daemon.link._thread
+    sender = _Sender(channel, duration_s, foreign_hz)
+    cpu0 = _thread_cpu_s(loop) + _thread_cpu_s(rx)
+    wall0 = time.monotonic()
+    sender.start()
+    sender.join()
+    time.sleep(0.3)  # let the gateway drain what is queued
+    cpu1 = _thread_cpu_s(loop) + _thread_cpu_s(rx)
+    wall1 = time.monotonic()
+    counters = dataclasses.asdict(daemon.link.counters)
+    gate = daemon.core.gate
+    accepted = gate.accepted
+    lateness = daemon.scheduler.stats.summary() if daemon.scheduler else None
+    daemon.stop_requested.set()
+    loop.join(5.0)
+    result: dict[str, Any] = {
+        "duration_s": duration_s,
+        "input_hz_sent": sender.sent_inputs / sender.elapsed_s,
+        "foreign_hz_sent": sender.sent_foreign / sender.elapsed_s,
+        "total_hz_sent": (sender.sent_inputs + sender.sent_foreign) / sender.elapsed_s,
+        "inputs_sent": sender.sent_inputs,
+        "inputs_accepted": accepted,
+        "rejected": gate.rejected,
+        "overflow": counters["overflow"],
+        "no_drop": counters["overflow"] == 0 and accepted == sender.sent_inputs,
+        "cpu_share_of_one_core": (cpu1 - cpu0) / (wall1 - wall0),
+    }
+    if lateness is not None:
+        result["lateness_us"] = {"p50": lateness.p50_s * 1e6, "p99": lateness.p99_s * 1e6,
+                                 "max": lateness.max_s * 1e6, "ticks": lateness.ticks,
+                                 "overruns": lateness.overruns}  # fmt: skip
+    if listener is not None:
+        estimates = []
+        while (msg := listener.recv(timeout=0)) is not None:
+            if msg.arbitration_id == ROAD_ESTIMATE_ID:
+                estimates.append(msg.timestamp)
+        listener.shutdown()
+        result["latency_ms"] = _latency(np.array(sender.wheel_speed_times), np.array(estimates))
+    return result
+
+
+def _latency(speed_s: np.ndarray, estimate_s: np.ndarray) -> dict[str, float]:
+    if len(speed_s) == 0 or len(estimate_s) == 0:
+        return {}
+    idx = np.searchsorted(estimate_s, speed_s, side="left")
+    ok = idx < len(estimate_s)
+    to_next = estimate_s[idx[ok]] - speed_s[ok]
+    j = np.searchsorted(speed_s, estimate_s, side="right") - 1
+    age = estimate_s[j >= 0] - speed_s[j[j >= 0]]
+    p = np.percentile
+    return {
+        "speed_to_next_estimate_p50": float(p(to_next, 50) * 1e3),
+        "speed_to_next_estimate_p99": float(p(to_next, 99) * 1e3),
+        "speed_to_next_estimate_max": float(to_next.max() * 1e3),
+        "newest_speed_age_at_estimate_p50": float(p(age, 50) * 1e3),
+        "newest_speed_age_at_estimate_p99": float(p(age, 99) * 1e3),
+        "estimates": float(len(estimate_s)),
+    }
+
+
+def run(quick: bool) -> dict[str, Any]:
+    OUT_DIR.mkdir(parents=True, exist_ok=True)
+    main = run_once(2.0 if quick else 10.0, 0.0, listen=True, tag="main")
+    rates = (4000.0,) if quick else (2000.0, 4000.0, 6000.0, 8000.0, 12000.0, 16000.0)
+    steps = [run_once(1.0 if quick else 3.0, hz, listen=False, tag=f"f{int(hz)}") for hz in rates]
+    absorbed = max((s["total_hz_sent"] for s in steps if s["no_drop"]), default=None)
+    return {
+        "bus": "python-can virtual (in-process)",
+        "native_vcan": "not measured here: no SocketCAN on this machine "
+        "(scripts/native_vcan_timing.py where vcan exists)",
+        "main": main,
+        "foreign_load_steps": steps,
+        "max_total_rate_absorbed_hz": absorbed,
+        "memory_kb": _rss_kb(),
+        "targets": {
+            "cpu_share <= 0.10": main["cpu_share_of_one_core"] <= 0.10,
+            "lateness p99 < 200 us": main.get("lateness_us", {}).get("p99", 1e9) < 200.0,
+            "absorbed > 8000 frames/s": absorbed is not None and absorbed > 8000.0,
+        },
+    }

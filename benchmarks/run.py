@@ -1,0 +1,86 @@
+"""Runs the benchmarks of the product against its peers and writes ``results.json``.
+
+    .venv/bin/python benchmarks/run.py --out benchmarks/results.json    (make bench, ~15 min)
+    .venv/bin/python benchmarks/run.py --quick --out /tmp/quick.json      (under a minute)
+
+Sections (``--section``, default all): ``estimator`` (figure 1), ``codec`` (2), ``replay`` (3),
+``live`` (4, in a child process of its own so its CPU, memory and GIL figures are its alone).
+Every figure is measured side by side with its baseline in the same run and reported with the
+ratio; fast paths are checked against the reference paths in the same run. docs/performance.md
+explains the figures.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from benchmarks import codec, estimator_step, live_bench, replay_bench  # noqa: E402
+from benchmarks.common import ROOT, machine_info  # noqa: E402
+
+SECTIONS = {
+    "estimator": estimator_step.run,
+    "codec": codec.run,
+    "replay": replay_bench.run,
+    "live": live_bench.run,
+}
+
+
+def run_live_in_child(quick: bool) -> dict[str, Any]:
+    cmd = [sys.executable, str(Path(__file__).resolve()), "--section", "live", "--child"]
+    if quick:
+        cmd.append("--quick")
+    done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, check=False)
+    if done.returncode != 0:
+        raise RuntimeError(f"live benchmark failed:\n{done.stderr}")
+    result: dict[str, Any] = json.loads(done.stdout)
+    return result
+
+
+def run(sections: list[str], quick: bool) -> dict[str, Any]:
+    results: dict[str, Any] = {"machine": machine_info(), "quick": quick, "sections": {}}
+    for name in sections:
+        started = time.perf_counter()
+        print(f"[bench] {name} ...", file=sys.stderr, flush=True)
+        if name == "live":
+            figures = run_live_in_child(quick)
+        else:
+            figures = SECTIONS[name](quick)
+        figures["section_wall_s"] = time.perf_counter() - started
+        results["sections"][name] = figures
+        print(f"[bench] {name} done in {figures['section_wall_s']:.1f} s", file=sys.stderr)
+    results["machine"]["load_average_end"] = list(__import__("os").getloadavg())
+    return results
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, help="results JSON (default: print)")
+    parser.add_argument("--quick", action="store_true", help="small sizes (a test runs this)")
+    parser.add_argument("--section", action="append", choices=sorted(SECTIONS),
+                        help="run only these sections (repeatable)")  # fmt: skip
+    parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
+    args = parser.parse_args(argv)
+    sections = args.section or list(SECTIONS)
+    if args.child:  # one section, figures as JSON on stdout
+        print(json.dumps(SECTIONS[sections[0]](args.quick)))
+        return 0
+    results = run(sections, args.quick)
+    text = json.dumps(results, indent=2, sort_keys=False)
+    if args.out:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(text + "\n")
+    else:
+        print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
