@@ -94,7 +94,7 @@ def run_demo(
     ecu_bus = can.Bus(interface=interface, channel=channel)
     score_bus = can.Bus(interface=interface, channel=channel)
     injector = FaultInjector(FaultConfig())
-    frames = generate(scenario, params, TrafficConfig(channel=channel), injector=injector)
+    frames = list(generate(scenario, params, TrafficConfig(channel=channel), injector=injector))
     recorder = CandumpWriter(record, channel) if record is not None else None
     listener = threading.Thread(
         target=_listen, args=(score_bus, rec, stop, t0, recorder), daemon=True

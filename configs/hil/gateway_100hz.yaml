@@ -21,7 +21,7 @@ loop:
 outputs:
   road_estimate_period_s: 0.010
   estimator_status_period_s: 0.100
-  converged_theta_std: 0.05
+  converged_theta_std: 0.08
 
 state:
   file: null
@@ -31,8 +31,7 @@ state:
 vehicle: null
 
 estimator:
-  kind: pi_ekf
-  K_I: 0.01
+  kind: change_ekf
   noise_variance: 0.1
 
 inputs:

@@ -83,6 +83,9 @@ def run(args: argparse.Namespace) -> int:
         bus = can.Bus(interface=interface, channel=channel)
     except (can.CanError, OSError, ValueError) as exc:
         raise BusError(f"cannot open {args.bus}: {exc}") from None
+    # Simulate first, then play: the plant must not have to keep real time itself (in an emulated
+    # VM it cannot), and the frames' times must be the simulated ones.
+    frames = list(frames)
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     signal.signal(signal.SIGINT, lambda *_: stop.set())
