@@ -71,6 +71,26 @@ def finite(name: str, value: float) -> float:
     return number
 
 
+def reset_values(
+    t_s: float,
+    omega_rad_s: float,
+    theta: float | None,
+    v_m_s: float | None,
+    *,
+    wheel_radius_m: float,
+    theta0: float,
+    theta_bounds: tuple[float, float],
+) -> tuple[float, float, float, float]:
+    """Validated ``(t, v, omega, theta)`` of a ``reset``: ``v = r*omega`` unless given, theta
+    (``theta0`` unless given) clamped to its bounds; InvalidInputError for a bad number."""
+    t = finite("reset: t_s", t_s)
+    w = finite("reset: omega_rad_s", omega_rad_s)
+    th = theta0 if theta is None else finite("reset: theta", theta)
+    v = wheel_radius_m * w if v_m_s is None else finite("reset: v_m_s", v_m_s)
+    lo, hi = theta_bounds
+    return t, v, w, min(max(th, lo), hi)
+
+
 def step_to(name: str, t_s: float, now_s: float) -> tuple[float, float]:
     """Validated ``(t_s, dt_s)`` for a step from ``now_s`` to ``t_s`` (``dt_s >= 0``)."""
     t = finite(f"{name}: t_s", t_s)

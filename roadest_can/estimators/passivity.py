@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from roadest_can.errors import InvalidInputError
-from roadest_can.estimators.base import check_kind, finite, snapshot_field, step_to
+from roadest_can.estimators.base import check_kind, finite, reset_values, snapshot_field, step_to
 from roadest_can.physics.params import VehicleParams
 
 
@@ -71,14 +71,14 @@ class PassivityObserver:
     def reset(
         self, t_s: float, omega_rad_s: float, theta: float | None = None, v_m_s: float | None = None
     ) -> None:
-        t = finite("reset: t_s", t_s)
-        w = finite("reset: omega_rad_s", omega_rad_s)
-        th = self.theta0 if theta is None else finite("reset: theta", theta)
-        v = self.params.r * w if v_m_s is None else finite("reset: v_m_s", v_m_s)
+        t, v, w, th = reset_values(
+            t_s, omega_rad_s, theta, v_m_s, wheel_radius_m=self.params.r, theta0=self.theta0,
+            theta_bounds=self.theta_bounds,
+        )  # fmt: skip
         lo, hi = self.theta_bounds
         self._t = t
         self._t_reset = t
-        self._s = (v, w, 0.0, min(max(th, lo), hi))  # v, omega, z, theta
+        self._s = (v, w, 0.0, th)  # v, omega, z, theta
         self._y = w
         self._u = 0.0
         self._innovation = 0.0

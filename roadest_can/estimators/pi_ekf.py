@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 
 from roadest_can.errors import InvalidInputError
-from roadest_can.estimators.base import check_kind, finite, snapshot_field, step_to
+from roadest_can.estimators.base import check_kind, finite, reset_values, snapshot_field, step_to
 from roadest_can.estimators.discretise import Sym3, is_covariance, propagate, sym_to_rows
 from roadest_can.physics.params import VehicleParams
 
@@ -98,10 +98,10 @@ class PiEkf:
     def reset(
         self, t_s: float, omega_rad_s: float, theta: float | None = None, v_m_s: float | None = None
     ) -> None:
-        t = finite("reset: t_s", t_s)
-        w = finite("reset: omega_rad_s", omega_rad_s)
-        th = self.theta0 if theta is None else finite("reset: theta", theta)
-        v = self.params.r * w if v_m_s is None else finite("reset: v_m_s", v_m_s)
+        t, v, w, th = reset_values(
+            t_s, omega_rad_s, theta, v_m_s, wheel_radius_m=self.params.r, theta0=self.theta0,
+            theta_bounds=self.theta_bounds,
+        )  # fmt: skip
         lo, hi = self.theta_bounds
         self._t = t
         self._t_meas = t
@@ -110,7 +110,7 @@ class PiEkf:
         self._P: Sym3 = (self.p0[0], 0.0, 0.0, self.p0[1], 0.0, self.p0[2])
         self._W = (0.0, 0.0, 0.0)  # d x / d theta
         self._G = (0.0, 0.0, 0.0)  # d f / d theta at the current estimate
-        self._theta = min(max(th, lo), hi)
+        self._theta = th
         self._theta_var = (0.5 * (hi - lo)) ** 2
         self._u = 0.0
         self._innovation = 0.0
