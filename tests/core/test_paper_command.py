@@ -33,7 +33,7 @@ def test_quick_paper_run_writes_all_files(tmp_path: Path) -> None:
     runs = doc["runs"]
     assert all(RECORD_KEYS <= set(run) for run in runs)
     combos = {(r["estimator"], r["scenario"], r["R"]) for r in runs}
-    for kind in ("pi_ekf", "pi_ekf_paper", "passivity", "augmented_ekf", "adaptive_ekf"):
+    for kind in ("pi_ekf", "pi_ekf_paper", "passivity", "augmented_ekf", "change_ekf"):
         for scenario in ("paper", "paper_traction", "ice_patch", "brake_to_standstill"):
             assert (kind, scenario, 0.1) in combos
     assert ("passivity", "paper", 0.0) in combos and ("pi_ekf", "paper", 0.0) in combos
