@@ -20,7 +20,13 @@ from roadest_can.errors import RoadestError
 log = logging.getLogger(__name__)
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The parser with every subcommand, or only with ``only`` (a module name of commands/).
+
+    Loading just the command being run keeps start-up light: the daemon does not import the
+    tuning and plotting stack (scipy, matplotlib) that other commands need, which matters most
+    on small gateways and in the emulated test VM.
+    """
     parser = argparse.ArgumentParser(
         prog="roadest-can", description="Tire/road friction estimation on a CAN bus."
     )
@@ -30,7 +36,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
     for info in sorted(pkgutil.iter_modules(commands.__path__), key=lambda m: m.name):
-        if info.name.startswith("_"):
+        if info.name.startswith("_") or (only is not None and info.name != only):
             continue
         try:
             module = importlib.import_module(f"{commands.__name__}.{info.name}")
@@ -50,8 +56,19 @@ def configure_logging(verbosity: int) -> None:
     )
 
 
+def _command_module(argv: list[str]) -> str | None:
+    """The commands/ module named by the first non-option argument, if there is one."""
+    names = {m.name for m in pkgutil.iter_modules(commands.__path__)}
+    for arg in argv:
+        if not arg.startswith("-"):
+            name = arg.replace("-", "_")
+            return name if name in names and not name.startswith("_") else None
+    return None
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else argv
+    parser = build_parser(_command_module(argv))
     args = parser.parse_args(argv)
     configure_logging(args.verbose)
     if not getattr(args, "func", None):
