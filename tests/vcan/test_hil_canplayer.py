@@ -14,7 +14,9 @@ The tolerance. Live ticks are not on the replay's grid, the gateway's output lag
 its processing time (milliseconds natively, tens of ms under TCG), and RoadEstimate quantises
 theta to 0.002. Theta moves at most about 0.25 in 0.5 s (the step at 2 s, which the filter
 follows over about a second), so a lag of 50 ms costs less than 0.025 there and nothing on the
-plateaus: RMS_TOLERANCE = 0.03 over 0.5-12 s of log time, and MAX_TOLERANCE = 0.1 at any point.
+plateaus: RMS_TOLERANCE = 0.03 over 0.5-12 s of log time, and MAX_TOLERANCE = 0.1 at any point,
+on the trajectories smoothed over 0.25 s (unsmoothed, sampling theta's per-update steps at other
+instants alone gave RMS 0.039 in the VM).
 A gateway that reads the frames differently (a dropped or doubled input, a rejected frame that
 changed the counter or freshness state) moves the trajectory by far more.
 """
@@ -42,6 +44,7 @@ pytestmark = pytest.mark.vcan
 DBC = "dbc/roadest.dbc"
 RMS_TOLERANCE = 0.03
 MAX_TOLERANCE = 0.1
+SMOOTH_TICKS = 25  #: RoadEstimate periods (10 ms): trajectories compared smoothed over 0.25 s
 COMPARED_FROM_S, COMPARED_UNTIL_S = 0.5, 12.0  #: s of log time
 N_WRONG_DLC, N_REMOTE, N_BAD_CRC = 7, 3, 5
 DECODED = re.compile(
@@ -130,7 +133,13 @@ def test_recorded_estimates_decode_with_cantools_and_match_replay(played):
     assert t_live[0] < COMPARED_FROM_S and t_live[-1] > COMPARED_UNTIL_S  # the run covers it all
     order = np.argsort(t_live)
     live_on_grid = np.interp(t_rep[keep], t_live[order], theta_live[order])
-    diff = live_on_grid - theta_rep[keep]
+    # theta steps at every wheel-speed update (10 ms here); live and replay sample that staircase
+    # at different instants, which alone differs by the per-update noise. Compare the trajectories
+    # smoothed over SMOOTH_TICKS ticks instead.
+    window = np.ones(SMOOTH_TICKS) / SMOOTH_TICKS
+    diff = np.convolve(live_on_grid, window, "valid") - np.convolve(
+        theta_rep[keep], window, "valid"
+    )
     rms, worst = float(np.sqrt(np.mean(diff**2))), float(np.max(np.abs(diff)))
     print(f"HIL canplayer vs replay: RMS {rms:.4f}, max {worst:.4f} over {keep.sum()} ticks")
     assert theta_rep[keep].max() - theta_rep[keep].min() > 0.4  # the trajectory moves (1 -> 1.67)

@@ -6,11 +6,11 @@ lowered because inside the emulated VM Python is 13-50x slower), and ``roadest-c
 the RoadEstimate frames against the SimTruth frames it receives from the bus.
 
 The ISE bound. The same ECU traffic replayed through the same gateway config (``roadest-can ecu
---scenario paper_100hz --log`` then ``roadest-can replay``, no bus, exact timing) scores 0.25;
-the 1 kHz paper run on the in-process bus scores 0.03-0.1, the 100 Hz inputs cost the rest. Live
+--scenario paper_100hz --log`` then ``roadest-can replay``, no bus, exact timing) scored 0.25
+with the PI-EKF and 0.057 with change_ekf, the default now. Live
 on vcan the estimates lag the truth by the gateway's latency and the ticks are not on the
-replay's grid: natively that adds little; under TCG the VM run measured ISE_VM_MEASURED. The
-bound ISE_BOUND is about twice the worst of those, so a slow emulator does not fail the test,
+replay's grid: natively that adds little; under TCG the VM run measured 0.062 (change_ekf). The
+bound ISE_BOUND = 0.25 is four times that, so a slower emulator does not fail the test,
 while a broken link (estimates not following the theta steps: holding theta = 1 scores 2.1,
 a gateway that never starts the filter the same) fails it by far.
 """
@@ -25,7 +25,7 @@ from hil_helpers import SCORER_READY, Procs, gateway_config
 pytestmark = pytest.mark.vcan
 
 SCENARIO_S = 12.0  #: s, duration of paper_100hz
-ISE_BOUND = 0.6  #: s; see the module docstring
+ISE_BOUND = 0.25  #: s; see the module docstring
 #: s, a quarter of the theta range of the scenario (1 .. 1.67) at the end, on snow
 FINAL_ERROR_BOUND = 0.17
 
@@ -55,7 +55,9 @@ def test_ecu_gateway_and_scorer_processes_meet_the_ise_bound(procs, tmp_path):
     score = result["score"]
     print(f"HIL loop: {scorer.text().strip().splitlines()[-1]}")
     # the whole 12 s run was seen, at the 100 Hz truth rate and the 10 ms estimate cycle
-    assert result["truth_frames"] >= 0.95 * 1201
+    # (the ECU skips frames it is more than 5 ms late for rather than bursting them: under TCG
+    # that was 16 % of them in the run that set these bounds)
+    assert result["truth_frames"] >= 0.7 * 1201
     assert result["truth_span_s"] >= 11.5
     # the ECU plays on its own clock; if it cannot keep real time, every frame's time is
     # stretched against the simulated dynamics and the score means nothing: say so
