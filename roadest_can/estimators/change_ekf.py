@@ -13,7 +13,9 @@ innovation ``nu = e/sqrt(S)`` (N(0, 1) while the filter is consistent) detects a
 variance is raised by ``jump_variance`` (covariance resetting: the filter "forgets" theta and
 re-learns it at the rate the data allow) and both sums restart. ``k``, ``h`` are per measurement,
 so at a lower rate a change takes longer (in seconds) to be confirmed: there is less information.
-The CUSUM runs only while theta is observable.
+The CUSUM runs only while theta is observable. ``h`` = 20 at ``k`` = 0.35 puts the false-alarm
+interval near 10^7 samples (Siegmund); a false alarm is costly where the data are poor (near
+standstill theta cannot be re-learnt), a late true alarm costs little (the random walk follows).
 
 **Unidentifiable theta.** In steady braking without excitation v and theta explain the same slip;
 a random walk would grow theta's variance without bound there and the noise would drag theta
@@ -75,7 +77,7 @@ class ChangeEkf:
         theta0: float,
         theta_bounds: tuple[float, float],
         cusum_drift: float = 0.35,
-        cusum_threshold: float = 15.0,
+        cusum_threshold: float = 20.0,
         jump_variance: float = 0.3,
         p_theta_max: float = 0.003,
         noise_window_s: float = 2.0,

@@ -50,7 +50,7 @@ class ChangeEkfGains:
     q_theta: float = 5e-3  #: 1/s, theta random-walk density between road changes
     p_theta0: float = 0.003  #: initial theta variance
     cusum_drift: float = 0.35  #: k, per measurement, in innovation standard deviations
-    cusum_threshold: float = 15.0  #: h, CUSUM alarm level
+    cusum_threshold: float = 20.0  #: h, CUSUM alarm level (ARL0 ~ 1e4 s at 1 kHz)
     jump_variance: float = 0.3  #: theta variance added at a detected road change
     p_theta_max: float = 0.003  #: theta variance where the random walk pauses
     noise_window_s: float = 2.0  #: s, averaging of the innovation-based R estimate (0: fixed R)
