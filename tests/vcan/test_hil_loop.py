@@ -18,6 +18,7 @@ a gateway that never starts the filter the same) fails it by far.
 from __future__ import annotations
 
 import json
+import re
 
 import pytest
 from hil_helpers import SCORER_READY, Procs, gateway_config
@@ -70,6 +71,12 @@ def test_ecu_gateway_and_scorer_processes_meet_the_ise_bound(procs, tmp_path):
     assert result["bad_frames"] == {}
     assert score["ise_theta"] < ISE_BOUND
     assert score["final_theta_error"] < FINAL_ERROR_BOUND
-    # the gateway accepted the ECU's frames and rejected none of them
+    # the gateway accepted the ECU's frames and rejected none of them, but for the counter jumps
+    # that frames the ECU skipped (late, see above) rightly cause
     stopped = gateway.text().splitlines()[-1]
-    assert "rejected=none" in stopped and "ignored=0" in stopped, stopped
+    assert "ignored=0" in stopped, stopped
+    rejected = re.search(r"rejected=(\S+)", stopped).group(1)
+    reasons = {} if rejected == "none" else dict(r.split("=") for r in rejected.split(","))
+    skipped = int(re.search(r"'late_skipped': (\d+)", ecu.text()).group(1))
+    assert set(reasons) <= {"counter_jump", "counter_sync"}, stopped
+    assert not reasons or skipped > 0, (stopped, ecu.text())
