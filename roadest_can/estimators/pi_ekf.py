@@ -26,6 +26,25 @@ same value works at 100 Hz and 1 kHz), and the direction ``d``:
 ``theta`` is clamped to ``theta_bounds`` (clamping the integrator is its anti-windup). Its variance
 follows the recursion of the fixed-gain scalar filter: ``p += q_theta*dt`` between measurements,
 ``p = (1 - k psi)^2 p + k^2 S`` at each update with the gain ``k = K_I (dt/1 ms) d`` actually used.
+
+**Start-up: theta in the covariance during the reset hold.** ``P`` is the covariance of ``x``
+*given* theta (theta is a known parameter of ``f``). Right after a reset that is overconfident:
+``v = r*omega`` is a guess (variance ``p0[0]``) and the only thing that makes ``omega`` depend on
+``v`` is the tyre force, a small difference of two large bristle terms (``sigma1*v_r`` against
+``(sigma0 - sigma1*c)*z``, about 69 against 65 N per m/s). With a small R the first updates trust
+the linearisation at the guessed slip; the ``v``-``omega`` correlation can come out with the wrong
+sign and walk ``v`` into a false sliding state (``v`` 5-12 m/s low, friction saturated, so
+``omega`` no longer tells ``v``), where ``P`` has already collapsed. With theta exactly known the
+augmented EKF does the same. What keeps the augmented EKF out of it is theta's variance in its
+covariance: a state with large slip is one where theta matters, so it is uncertain there. So until
+``reset_hold_s`` after a reset the filter carries the joint covariance of ``(x, theta)``
+(a Schmidt "consider" filter: theta keeps the gain of eq. (19), propagated as in
+:func:`~roadest_can.estimators.discretise.propagate_augmented`, Joseph update with the full
+gain). At the end of the hold it conditions on theta: ``P <- P_xx - c c^T / p_theta`` (the Schur
+complement, the covariance given theta) and ``psi``'s sensitivity ``W <- c / p_theta`` (the
+regression of ``x`` on theta), and goes on as above. After the hold theta is left out of the
+state covariance again on purpose: there the integral term needs the innovation, and a filter that
+explains theta's error by moving ``x`` would take it away (measured: theta's ISE about doubles).
 """
 
 from __future__ import annotations
@@ -38,7 +57,15 @@ import numpy as np
 
 from roadest_can.errors import InvalidInputError
 from roadest_can.estimators.base import check_kind, finite, reset_values, snapshot_field, step_to
-from roadest_can.estimators.discretise import Sym3, is_covariance, propagate, sym_to_rows
+from roadest_can.estimators.discretise import (
+    Sym3,
+    Sym4,
+    is_covariance,
+    is_covariance4,
+    propagate,
+    propagate_augmented,
+    sym_to_rows,
+)
 from roadest_can.physics.params import VehicleParams
 
 logger = logging.getLogger(__name__)
@@ -112,6 +139,10 @@ class PiEkf:
         self._G = (0.0, 0.0, 0.0)  # d f / d theta at the current estimate
         self._theta = th
         self._theta_var = (0.5 * (hi - lo)) ** 2
+        # joint covariance of (x, theta) during the reset hold (module doc), else None
+        self._P4: Sym4 | None = (
+            self._joint_prior(self._theta_var) if self.reset_hold_s > 0 else None
+        )
         self._u = 0.0
         self._innovation = 0.0
         self._observable = False
@@ -128,6 +159,10 @@ class PiEkf:
         y = finite("update: omega_rad_s", omega_rad_s)
         if dt > 0.0:
             self._advance(t, dt)
+        self._end_hold()
+        if self._P4 is not None:
+            self._update_joint(t, y)
+            return
         v, w, z = self._x
         p00, p01, p02, p11, p12, p22 = self._P
         s0, s1, s2 = self._W
@@ -150,37 +185,116 @@ class PiEkf:
             w_post = 0.0  # a brake cannot turn the wheel backwards (discretise: brake lock)
         x = (v + k0 * e, w_post, z + k2 * e)
         psi = s1  # d omega_prior / d theta
-        # integral term, eq. (19)
-        dt_meas = t - self._t_meas
-        scale = self.k_i * dt_meas / PAPER_SAMPLE_S
-        strength = abs(self._G[1])  # |d omega'/d theta|, rad/s^2 per unit theta
-        if self.sensitivity == "paper":
-            d = self.paper_sign
-            observable = True
-        else:
-            settled = t - self._t_reset >= self.reset_hold_s
-            observable = settled and strength >= self.observability_threshold
-            g1 = self._G[1]
-            d = g1 / (strength + self.sensitivity_knee) if observable else 0.0
-        gain = scale * d
+        gain = self._integral_gain(t)
         lo, hi = self.theta_bounds
         theta = min(max(self._theta + gain * e, lo), hi)
         var = (1.0 - gain * psi) ** 2 * self._theta_var + gain * gain * S
         self._theta_var = min(var, (hi - lo) ** 2)
         # sensitivity of the posterior: the correction K e also depends on theta through e
         W = (s0 - k0 * psi, s1 - k1 * psi, s2 - k2 * psi)
-        self._innovation = e
-        self._t_meas = t
-        self._observable = observable
-        alpha = 1.0 - math.exp(-dt_meas / self.observability_tau_s)
-        self._obs_level += alpha * ((1.0 if observable else 0.0) - self._obs_level)
+        self._after_update(t, e)
         if not (is_covariance(P) and all(math.isfinite(q) for q in x + W) and math.isfinite(theta)):
             self._diverged(y)
             return
         self._x, self._P, self._W, self._theta = x, P, W, theta
 
     # -- internals ---------------------------------------------------------------------------
+    def _integral_gain(self, t: float) -> float:
+        """``K_I (dt/1 ms) d`` of eq. (19) for a measurement at ``t``; sets ``observable``."""
+        scale = self.k_i * (t - self._t_meas) / PAPER_SAMPLE_S
+        strength = abs(self._G[1])  # |d omega'/d theta|, rad/s^2 per unit theta
+        if self.sensitivity == "paper":
+            self._observable = True
+            return scale * self.paper_sign
+        settled = t - self._t_reset >= self.reset_hold_s
+        self._observable = settled and strength >= self.observability_threshold
+        if not self._observable:
+            return 0.0
+        return scale * self._G[1] / (strength + self.sensitivity_knee)
+
+    def _after_update(self, t: float, e: float) -> None:
+        alpha = 1.0 - math.exp(-(t - self._t_meas) / self.observability_tau_s)
+        self._obs_level += alpha * ((1.0 if self._observable else 0.0) - self._obs_level)
+        self._innovation = e
+        self._t_meas = t
+
+    def _update_joint(self, t: float, y: float) -> None:
+        """The measurement update on the joint covariance of ``(x, theta)`` (reset hold)."""
+        assert self._P4 is not None
+        v, w, z = self._x
+        p00, p01, p02, p03, p11, p12, p13, p22, p23, p33 = self._P4
+        e = y - w
+        S = p11 + self.noise_variance
+        k0, k1, k2 = p01 / S, p11 / S, p12 / S
+        k3 = self._integral_gain(t)  # theta keeps its own gain (a consider update)
+        # Joseph form with H = e_1 and a = P H^T: P - K a^T - a K^T + S K K^T, for any gain
+        a0, a1, a2, a3 = p01, p11, p12, p13
+        P: Sym4 = (
+            p00 - 2.0 * k0 * a0 + S * k0 * k0,
+            p01 - k0 * a1 - a0 * k1 + S * k0 * k1,
+            p02 - k0 * a2 - a0 * k2 + S * k0 * k2,
+            p03 - k0 * a3 - a0 * k3 + S * k0 * k3,
+            p11 - 2.0 * k1 * a1 + S * k1 * k1,
+            p12 - k1 * a2 - a1 * k2 + S * k1 * k2,
+            p13 - k1 * a3 - a1 * k3 + S * k1 * k3,
+            p22 - 2.0 * k2 * a2 + S * k2 * k2,
+            p23 - k2 * a3 - a2 * k3 + S * k2 * k3,
+            p33 - 2.0 * k3 * a3 + S * k3 * k3,
+        )
+        w_post = w + k1 * e
+        if self._u < 0.0 and w_post < 0.0:
+            w_post = 0.0  # a brake cannot turn the wheel backwards (discretise: brake lock)
+        x = (v + k0 * e, w_post, z + k2 * e)
+        lo, hi = self.theta_bounds
+        theta = min(max(self._theta + k3 * e, lo), hi)
+        self._after_update(t, e)
+        if not (is_covariance4(P) and all(math.isfinite(q) for q in x) and math.isfinite(theta)):
+            self._diverged(y)
+            return
+        self._x, self._theta = x, theta
+        self._set_joint(P)
+
+    def _set_joint(self, P: Sym4) -> None:
+        """Store the joint covariance; theta's variance capped at ``(hi - lo)^2`` (stays PSD)."""
+        cap = (self.theta_bounds[1] - self.theta_bounds[0]) ** 2
+        if P[9] > cap:  # scale theta's row and column: a congruence, so still PSD
+            f = math.sqrt(cap / P[9])
+            P = (P[0], P[1], P[2], f * P[3], P[4], P[5], f * P[6], P[7], f * P[8], cap)
+        self._P4 = P
+        self._theta_var = P[9]
+        self._P = (P[0], P[1], P[2], P[4], P[5], P[7])  # x block, what ``P`` shows meanwhile
+
+    def _joint_prior(self, theta_var: float) -> Sym4:
+        pv, pw, pz = self.p0
+        return (pv, 0.0, 0.0, 0.0, pw, 0.0, 0.0, pz, 0.0, theta_var)
+
+    def _end_hold(self) -> None:
+        """At the end of the reset hold: condition the joint covariance on theta (module doc)."""
+        if self._P4 is None or self._t - self._t_reset < self.reset_hold_s:
+            return
+        p00, p01, p02, c0, p11, p12, c1, p22, c2, p33 = self._P4
+        self._P4 = None
+        self._W = (c0 / p33, c1 / p33, c2 / p33)
+        self._P = (
+            p00 - c0 * c0 / p33, p01 - c0 * c1 / p33, p02 - c0 * c2 / p33,
+            p11 - c1 * c1 / p33, p12 - c1 * c2 / p33, p22 - c2 * c2 / p33,
+        )  # fmt: skip
+        self._theta_var = p33
+
     def _advance(self, t: float, dt: float) -> None:
+        self._end_hold()
+        if self._P4 is not None:
+            x, P4, g1 = propagate_augmented(
+                self._x, self._P4, self._u, self._theta, dt, self.q_c, self.q_theta, self.params,
+                self.max_substep_s,
+            )  # fmt: skip
+            self._t = t
+            if not (is_covariance4(P4) and all(math.isfinite(q) for q in x)):
+                self._diverged(self._x[1])
+                return
+            self._x, self._G = x, (0.0, g1, 0.0)
+            self._set_joint(P4)
+            return
         x, P, W, G = propagate(
             self._x, self._P, self._W, self._u, self._theta, dt, self.q_c, self.params,
             self.max_substep_s,
@@ -205,6 +319,8 @@ class PiEkf:
         self._x = (self.params.r * w, w, 0.0)
         self._P = (self.p0[0], 0.0, 0.0, self.p0[1], 0.0, self.p0[2])
         self._W = (0.0, 0.0, 0.0)
+        if self._P4 is not None:
+            self._P4 = self._joint_prior(self._theta_var)
 
     # -- read-only view ----------------------------------------------------------------------
     @property
@@ -241,7 +357,8 @@ class PiEkf:
         return self._obs_level * ref2 / (ref2 + self._theta_var)
 
     def snapshot(self) -> dict[str, Any]:
-        return {
+        """The state; during the reset hold also ``cov_x_theta`` (``P`` is joint with theta)."""
+        snap: dict[str, Any] = {
             "kind": self.name,
             "t_s": self._t,
             "t_meas_s": self._t_meas,
@@ -254,6 +371,9 @@ class PiEkf:
             "observability_level": self._obs_level,
             "t_reset_s": self._t_reset,
         }
+        if self._P4 is not None:
+            snap["cov_x_theta"] = [self._P4[3], self._P4[6], self._P4[8]]
+        return snap
 
     def restore(self, snapshot: dict[str, Any]) -> None:
         check_kind(snapshot, self.name)
@@ -275,6 +395,13 @@ class PiEkf:
             raise InvalidInputError(f"snapshot: theta {scalars['theta']} outside [{lo}, {hi}]")
         if scalars["theta_var"] < 0 or not 0.0 <= scalars["observability_level"] <= 1.0:
             raise InvalidInputError("snapshot: theta_var or observability_level out of range")
+        P4: Sym4 | None = None  # joint with theta: a snapshot taken during the reset hold
+        if "cov_x_theta" in snapshot:
+            c0, c1, c2 = (float(q) for q in snapshot_field(snapshot, "cov_x_theta", (3,)))
+            p00, p01, p02, p11, p12, p22 = sym
+            P4 = (p00, p01, p02, c0, p11, p12, c1, p22, c2, scalars["theta_var"])
+            if not is_covariance4(P4):
+                raise InvalidInputError("snapshot: 'P' with 'cov_x_theta' is not positive definite")
         self._x = tuple(float(q) for q in x)  # type: ignore[assignment]
         self._P = sym
         self._W = tuple(float(q) for q in W)  # type: ignore[assignment]
@@ -284,3 +411,4 @@ class PiEkf:
         self._G = (0.0, 0.0, 0.0)
         self._observable = False
         self._t_reset = float(snapshot.get("t_reset_s", -math.inf))
+        self._P4 = P4
