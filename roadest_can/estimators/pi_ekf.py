@@ -60,6 +60,7 @@ from roadest_can.estimators.base import check_kind, finite, reset_values, snapsh
 from roadest_can.estimators.discretise import (
     Sym3,
     Sym4,
+    Vec3,
     is_covariance,
     is_covariance4,
     propagate,
@@ -139,10 +140,8 @@ class PiEkf:
         self._G = (0.0, 0.0, 0.0)  # d f / d theta at the current estimate
         self._theta = th
         self._theta_var = (0.5 * (hi - lo)) ** 2
-        # joint covariance of (x, theta) during the reset hold (module doc), else None
-        self._P4: Sym4 | None = (
-            self._joint_prior(self._theta_var) if self.reset_hold_s > 0 else None
-        )
+        # cov(x, theta) during the reset hold (module doc; P is then joint with theta), else None
+        self._c: Vec3 | None = (0.0, 0.0, 0.0) if self.reset_hold_s > 0 else None
         self._u = 0.0
         self._innovation = 0.0
         self._observable = False
@@ -160,7 +159,7 @@ class PiEkf:
         if dt > 0.0:
             self._advance(t, dt)
         self._end_hold()
-        if self._P4 is not None:
+        if self._c is not None:
             self._update_joint(t, y)
             return
         v, w, z = self._x
@@ -220,9 +219,8 @@ class PiEkf:
 
     def _update_joint(self, t: float, y: float) -> None:
         """The measurement update on the joint covariance of ``(x, theta)`` (reset hold)."""
-        assert self._P4 is not None
         v, w, z = self._x
-        p00, p01, p02, p03, p11, p12, p13, p22, p23, p33 = self._P4
+        p00, p01, p02, p03, p11, p12, p13, p22, p23, p33 = self._joint()
         e = y - w
         S = p11 + self.noise_variance
         k0, k1, k2 = p01 / S, p11 / S, p12 / S
@@ -260,20 +258,22 @@ class PiEkf:
         if P[9] > cap:  # scale theta's row and column: a congruence, so still PSD
             f = math.sqrt(cap / P[9])
             P = (P[0], P[1], P[2], f * P[3], P[4], P[5], f * P[6], P[7], f * P[8], cap)
-        self._P4 = P
+        self._P = (P[0], P[1], P[2], P[4], P[5], P[7])
+        self._c = (P[3], P[6], P[8])
         self._theta_var = P[9]
-        self._P = (P[0], P[1], P[2], P[4], P[5], P[7])  # x block, what ``P`` shows meanwhile
 
-    def _joint_prior(self, theta_var: float) -> Sym4:
-        pv, pw, pz = self.p0
-        return (pv, 0.0, 0.0, 0.0, pw, 0.0, 0.0, pz, 0.0, theta_var)
+    def _joint(self) -> Sym4:
+        """The joint covariance of ``(x, theta)`` from ``P``, ``c`` and theta's variance."""
+        p00, p01, p02, p11, p12, p22 = self._P
+        c0, c1, c2 = self._c if self._c is not None else (0.0, 0.0, 0.0)
+        return (p00, p01, p02, c0, p11, p12, c1, p22, c2, self._theta_var)
 
     def _end_hold(self) -> None:
         """At the end of the reset hold: condition the joint covariance on theta (module doc)."""
-        if self._P4 is None or self._t - self._t_reset < self.reset_hold_s:
+        if self._c is None or self._t - self._t_reset < self.reset_hold_s:
             return
-        p00, p01, p02, c0, p11, p12, c1, p22, c2, p33 = self._P4
-        self._P4 = None
+        p00, p01, p02, c0, p11, p12, c1, p22, c2, p33 = self._joint()
+        self._c = None
         self._W = (c0 / p33, c1 / p33, c2 / p33)
         self._P = (
             p00 - c0 * c0 / p33, p01 - c0 * c1 / p33, p02 - c0 * c2 / p33,
@@ -283,10 +283,10 @@ class PiEkf:
 
     def _advance(self, t: float, dt: float) -> None:
         self._end_hold()
-        if self._P4 is not None:
+        if self._c is not None:
             x, P4, g1 = propagate_augmented(
-                self._x, self._P4, self._u, self._theta, dt, self.q_c, self.q_theta, self.params,
-                self.max_substep_s,
+                self._x, self._joint(), self._u, self._theta, dt, self.q_c, self.q_theta,
+                self.params, self.max_substep_s,
             )  # fmt: skip
             self._t = t
             if not (is_covariance4(P4) and all(math.isfinite(q) for q in x)):
@@ -319,8 +319,8 @@ class PiEkf:
         self._x = (self.params.r * w, w, 0.0)
         self._P = (self.p0[0], 0.0, 0.0, self.p0[1], 0.0, self.p0[2])
         self._W = (0.0, 0.0, 0.0)
-        if self._P4 is not None:
-            self._P4 = self._joint_prior(self._theta_var)
+        if self._c is not None:
+            self._c = (0.0, 0.0, 0.0)
 
     # -- read-only view ----------------------------------------------------------------------
     @property
@@ -371,8 +371,8 @@ class PiEkf:
             "observability_level": self._obs_level,
             "t_reset_s": self._t_reset,
         }
-        if self._P4 is not None:
-            snap["cov_x_theta"] = [self._P4[3], self._P4[6], self._P4[8]]
+        if self._c is not None:
+            snap["cov_x_theta"] = list(self._c)
         return snap
 
     def restore(self, snapshot: dict[str, Any]) -> None:
@@ -395,12 +395,12 @@ class PiEkf:
             raise InvalidInputError(f"snapshot: theta {scalars['theta']} outside [{lo}, {hi}]")
         if scalars["theta_var"] < 0 or not 0.0 <= scalars["observability_level"] <= 1.0:
             raise InvalidInputError("snapshot: theta_var or observability_level out of range")
-        P4: Sym4 | None = None  # joint with theta: a snapshot taken during the reset hold
+        c: Vec3 | None = None  # joint with theta: a snapshot taken during the reset hold
         if "cov_x_theta" in snapshot:
             c0, c1, c2 = (float(q) for q in snapshot_field(snapshot, "cov_x_theta", (3,)))
+            c = (c0, c1, c2)
             p00, p01, p02, p11, p12, p22 = sym
-            P4 = (p00, p01, p02, c0, p11, p12, c1, p22, c2, scalars["theta_var"])
-            if not is_covariance4(P4):
+            if not is_covariance4((p00, p01, p02, c0, p11, p12, c1, p22, c2, scalars["theta_var"])):
                 raise InvalidInputError("snapshot: 'P' with 'cov_x_theta' is not positive definite")
         self._x = tuple(float(q) for q in x)  # type: ignore[assignment]
         self._P = sym
@@ -411,4 +411,4 @@ class PiEkf:
         self._G = (0.0, 0.0, 0.0)
         self._observable = False
         self._t_reset = float(snapshot.get("t_reset_s", -math.inf))
-        self._P4 = P4
+        self._c = c
