@@ -33,6 +33,11 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--seed", type=int, help="override the scenario's noise seed")
     parser.add_argument("--start-time", type=float, default=0.0, help="first timestamp of --log")
     parser.add_argument("--channel", default=None, help="channel name written into --log")
+    parser.add_argument(
+        "--max-late", type=float, default=0.005, metavar="S",
+        help="skip a frame the player is more than this late for (default 5 ms; raise it on a "
+        "slow or emulated machine)",
+    )  # fmt: skip
     faults = parser.add_argument_group("fault injection (fractions of input frames)")
     faults.add_argument("--drop", type=float, default=0.0)
     faults.add_argument("--corrupt-crc", type=float, default=0.0)
@@ -93,7 +98,7 @@ def run(args: argparse.Namespace) -> int:
         log.info(
             "virtual ECU playing %s on %s (%.1f s)", scenario.name, args.bus, scenario.duration_s
         )
-        counts = play_realtime(frames, bus, stop)
+        counts = play_realtime(frames, bus, stop, max_late_s=args.max_late)
     finally:
         bus.shutdown()
     log.info("virtual ECU done: %s; faults: %s", counts, injector.counts)

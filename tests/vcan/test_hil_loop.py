@@ -46,7 +46,10 @@ def test_ecu_gateway_and_scorer_processes_meet_the_ise_bound(procs, tmp_path):
         "--json", str(report),
     )  # fmt: skip
     scorer.wait_for(SCORER_READY)
-    ecu = procs.roadest("ecu", "ecu", "--scenario", "paper_100hz", "--bus", "socketcan:vcan0")
+    # --max-late 0.05: under TCG the player is often descheduled for more than the default 5 ms
+    ecu = procs.roadest(
+        "ecu", "ecu", "--scenario", "paper_100hz", "--bus", "socketcan:vcan0", "--max-late", "0.05"
+    )
     assert ecu.wait_exit(300) == 0, ecu.text()
     assert scorer.wait_exit(60) == 0, scorer.text()
     assert gateway.alive(), gateway.text()
@@ -56,8 +59,8 @@ def test_ecu_gateway_and_scorer_processes_meet_the_ise_bound(procs, tmp_path):
     score = result["score"]
     print(f"HIL loop: {scorer.text().strip().splitlines()[-1]}")
     # the whole 12 s run was seen, at the 100 Hz truth rate and the 10 ms estimate cycle
-    # (the ECU skips frames it is more than 5 ms late for rather than bursting them: under TCG
-    # that was 16 % of them in the run that set these bounds)
+    # (the ECU skips frames it is more than --max-late behind on rather than bursting them: with
+    # the default 5 ms, under TCG on a loaded host, that was 16-41 % of them)
     assert result["truth_frames"] >= 0.7 * 1201
     assert result["truth_span_s"] >= 11.5
     # the ECU plays on its own clock; if it cannot keep real time, every frame's time is
