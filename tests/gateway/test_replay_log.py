@@ -11,7 +11,7 @@ from roadest_can.canlog import iter_log
 from roadest_can.replay import replay
 
 #: theta ISE bounds; measured with the default config (change_ekf, R = 0.1) through replay:
-#: paper 0.021, paper_traction 0.043, paper at 100 Hz 0.057, ice_patch 0.44 (seed of the scenario)
+#: paper 0.0205, paper_traction 0.043, paper at 100 Hz 0.057, ice_patch 0.59 (seed of the scenario)
 ISE_BOUND = {"paper": 0.05, "paper_traction": 0.08, "paper_100hz": 0.12, "ice_patch": 0.7}
 
 
