@@ -53,6 +53,24 @@ class NumpyPiEkf:
         self.innovation = 0.0
         self.obs_level = 0.0
 
+    def seed_from(self, pi: PiEkf) -> None:
+        """Take the product filter's whole state (after its reset hold, in the 3-state form).
+
+        The first ``reset_hold_s`` after a reset the PI-EKF carries the joint (x, theta)
+        covariance (its small-R start-up fix); these peers implement the steady-state equations
+        only, so a comparison starts from the product's state at the end of the hold.
+        """
+        if pi._c is not None:  # still inside the hold
+            raise ValueError("seed_from: the PI-EKF is still in its reset hold")
+        self.t, self.t_meas, self.t_reset = pi._t, pi._t_meas, pi._t_reset
+        self._set_state(np.array(pi._x, dtype=float).reshape(3, 1))
+        p00, p01, p02, p11, p12, p22 = pi._P
+        self._set_cov(np.array([[p00, p01, p02], [p01, p11, p12], [p02, p12, p22]]))
+        self.W = np.array(pi._W, dtype=float).reshape(3, 1)
+        self.G = np.array(pi._G, dtype=float)
+        self.theta, self.theta_var = pi._theta, pi._theta_var
+        self.u, self.innovation, self.obs_level = pi._u, pi._innovation, pi._obs_level
+
     # state storage: plain arrays here, the filterpy object in the subclass
     def _set_state(self, x: np.ndarray) -> None:
         self.x = x

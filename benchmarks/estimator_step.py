@@ -42,15 +42,29 @@ def _runner(est: Any, samples: Sequence[tuple[float, float, float]]) -> Callable
 def trajectories(
     samples: Sequence[tuple[float, float, float]],
 ) -> dict[str, list[tuple[float, float, float, float]]]:
-    """``(theta, v, omega, z)`` after every step, for the product and both peers."""
+    """``(theta, v, omega, z)`` after every step, for the product and both peers.
+
+    The product runs through its reset hold first (where it carries the joint state-theta
+    covariance, see ``NumpyPiEkf.seed_from``); the peers then start from its state and all three
+    run the same samples from there.
+    """
     pi = build("pi_ekf")
     assert isinstance(pi, PiEkf)
+    t0, _, y0 = samples[0]
+    pi.reset(t0, y0)
+    start = 1
+    while pi._c is not None or samples[start - 1][0] - t0 < pi.reset_hold_s:
+        t, u, y = samples[start]
+        pi.predict(t, u)
+        pi.update(t, y)
+        start += 1
+    peers = (("numpy", NumpyPiEkf(pi)), ("filterpy", FilterpyPiEkf(pi)))
+    for _, peer in peers:
+        peer.seed_from(pi)
     out: dict[str, list[tuple[float, float, float, float]]] = {}
-    for name, est in (("pi_ekf", pi), ("numpy", NumpyPiEkf(pi)), ("filterpy", FilterpyPiEkf(pi))):
-        t0, _, y0 = samples[0]
-        est.reset(t0, y0)
+    for name, est in (("pi_ekf", pi), *peers):
         rows = []
-        for t, u, y in samples[1:]:
+        for t, u, y in samples[start:]:
             est.predict(t, u)
             est.update(t, y)
             x = est.x if isinstance(est, PiEkf) else est.state
