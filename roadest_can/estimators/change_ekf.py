@@ -48,6 +48,7 @@ from roadest_can.estimators.base import check_kind, finite, reset_values, snapsh
 from roadest_can.estimators.discretise import (
     Sym4,
     is_covariance4,
+    joseph_omega_update4,
     propagate_augmented,
     sym4_to_rows,
 )
@@ -146,29 +147,18 @@ class ChangeEkf:
         if dt > 0.0:
             self._advance(t, dt)
         v, w, z = self._x
-        p00, p01, p02, p03, p11, p12, p13, p22, p23, p33 = self._P
+        P_prior = self._P
+        p01, p11, p12, p13 = P_prior[1], P_prior[4], P_prior[5], P_prior[6]
         e = y - w
         r = self._r
         S = p11 + r
         settled = t - self._t_reset >= self.reset_hold_s
         observable = settled and abs(self._g1) >= self.observability_threshold
         # gain K = P H^T / S with H = e_omega; theta row zeroed when unobservable (consider update)
-        a0, a1, a2, a3 = p01, p11, p12, p13
-        k0, k1, k2 = a0 / S, a1 / S, a2 / S
-        k3 = a3 / S if observable else 0.0
-        # Joseph form P - K a^T - a K^T + S K K^T (symmetric, PSD for any K)
-        P: Sym4 = (
-            p00 - 2.0 * k0 * a0 + S * k0 * k0,
-            p01 - k0 * a1 - a0 * k1 + S * k0 * k1,
-            p02 - k0 * a2 - a0 * k2 + S * k0 * k2,
-            p03 - k0 * a3 - a0 * k3 + S * k0 * k3,
-            p11 - 2.0 * k1 * a1 + S * k1 * k1,
-            p12 - k1 * a2 - a1 * k2 + S * k1 * k2,
-            p13 - k1 * a3 - a1 * k3 + S * k1 * k3,
-            p22 - 2.0 * k2 * a2 + S * k2 * k2,
-            p23 - k2 * a3 - a2 * k3 + S * k2 * k3,
-            p33 - 2.0 * k3 * a3 + S * k3 * k3,
-        )
+        k0, k1, k2 = p01 / S, p11 / S, p12 / S
+        k3 = p13 / S if observable else 0.0
+        # Joseph form (symmetric, PSD for any K)
+        P: Sym4 = joseph_omega_update4(P_prior, S, (k0, k1, k2, k3))
         w_post = w + k1 * e
         if self._u < 0.0 and w_post < 0.0:
             w_post = 0.0  # a brake cannot turn the wheel backwards

@@ -233,6 +233,29 @@ def propagate_augmented(
     return (v, w, z), P_new, g1
 
 
+def joseph_omega_update4(P: Sym4, S: float, k: tuple[float, float, float, float]) -> Sym4:
+    """Joseph-form update of a 4-state covariance measured through omega (``H = e_1``).
+
+    ``P - K a^T - a K^T + S K K^T`` with ``a = P H^T`` and ``S = H P H^T + R``: symmetric and PSD
+    for any gain ``k`` (also a "consider" gain with its theta entry replaced or zeroed).
+    """
+    p00, p01, p02, p03, p11, p12, p13, p22, p23, p33 = P
+    a0, a1, a2, a3 = p01, p11, p12, p13
+    k0, k1, k2, k3 = k
+    return (
+        p00 - 2.0 * k0 * a0 + S * k0 * k0,
+        p01 - k0 * a1 - a0 * k1 + S * k0 * k1,
+        p02 - k0 * a2 - a0 * k2 + S * k0 * k2,
+        p03 - k0 * a3 - a0 * k3 + S * k0 * k3,
+        p11 - 2.0 * k1 * a1 + S * k1 * k1,
+        p12 - k1 * a2 - a1 * k2 + S * k1 * k2,
+        p13 - k1 * a3 - a1 * k3 + S * k1 * k3,
+        p22 - 2.0 * k2 * a2 + S * k2 * k2,
+        p23 - k2 * a3 - a2 * k3 + S * k2 * k3,
+        p33 - 2.0 * k3 * a3 + S * k3 * k3,
+    )
+
+
 def sym4_to_rows(P: Sym4) -> list[list[float]]:
     p00, p01, p02, p03, p11, p12, p13, p22, p23, p33 = P
     return [[p00, p01, p02, p03], [p01, p11, p12, p13], [p02, p12, p22, p23], [p03, p13, p23, p33]]

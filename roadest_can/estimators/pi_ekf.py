@@ -63,6 +63,7 @@ from roadest_can.estimators.discretise import (
     Vec3,
     is_covariance,
     is_covariance4,
+    joseph_omega_update4,
     propagate,
     propagate_augmented,
     sym_to_rows,
@@ -220,25 +221,14 @@ class PiEkf:
     def _update_joint(self, t: float, y: float) -> None:
         """The measurement update on the joint covariance of ``(x, theta)`` (reset hold)."""
         v, w, z = self._x
-        p00, p01, p02, p03, p11, p12, p13, p22, p23, p33 = self._joint()
+        P_prior = self._joint()
+        p01, p11, p12 = P_prior[1], P_prior[4], P_prior[5]
         e = y - w
         S = p11 + self.noise_variance
         k0, k1, k2 = p01 / S, p11 / S, p12 / S
         k3 = self._integral_gain(t)  # theta keeps its own gain (a consider update)
-        # Joseph form with H = e_1 and a = P H^T: P - K a^T - a K^T + S K K^T, for any gain
-        a0, a1, a2, a3 = p01, p11, p12, p13
-        P: Sym4 = (
-            p00 - 2.0 * k0 * a0 + S * k0 * k0,
-            p01 - k0 * a1 - a0 * k1 + S * k0 * k1,
-            p02 - k0 * a2 - a0 * k2 + S * k0 * k2,
-            p03 - k0 * a3 - a0 * k3 + S * k0 * k3,
-            p11 - 2.0 * k1 * a1 + S * k1 * k1,
-            p12 - k1 * a2 - a1 * k2 + S * k1 * k2,
-            p13 - k1 * a3 - a1 * k3 + S * k1 * k3,
-            p22 - 2.0 * k2 * a2 + S * k2 * k2,
-            p23 - k2 * a3 - a2 * k3 + S * k2 * k3,
-            p33 - 2.0 * k3 * a3 + S * k3 * k3,
-        )
+        # Joseph form with H = e_1, for any gain
+        P: Sym4 = joseph_omega_update4(P_prior, S, (k0, k1, k2, k3))
         w_post = w + k1 * e
         if self._u < 0.0 and w_post < 0.0:
             w_post = 0.0  # a brake cannot turn the wheel backwards (discretise: brake lock)
