@@ -28,6 +28,7 @@ from roadest_can.gateway.daemon import GatewayDaemon
 from roadest_can.physics.params import load_vehicle_params
 from roadest_can.physics.scenario import Scenario
 from roadest_can.protocol.codec import decode_frame
+from roadest_can.protocol.status import Status
 from roadest_can.scoring import Score, ThetaScorer
 
 log = logging.getLogger(__name__)
@@ -70,7 +71,9 @@ def _listen(
         if name == "SimTruth":
             rec.truth.append((t, values["theta"], values["v"]))
         else:
-            rec.estimate.append((t, values["theta"], values["v_est"], values["status"].name))
+            rec.estimate.append(
+                (t, values["theta"], values["v_est"], Status(int(values["status"])).name)
+            )
 
 
 def run_demo(

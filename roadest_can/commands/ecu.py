@@ -90,7 +90,7 @@ def run(args: argparse.Namespace) -> int:
         raise BusError(f"cannot open {args.bus}: {exc}") from None
     # Simulate first, then play: the plant must not have to keep real time itself (in an emulated
     # VM it cannot), and the frames' times must be the simulated ones.
-    frames = list(frames)
+    playlist = list(frames)
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     signal.signal(signal.SIGINT, lambda *_: stop.set())
@@ -98,7 +98,7 @@ def run(args: argparse.Namespace) -> int:
         log.info(
             "virtual ECU playing %s on %s (%.1f s)", scenario.name, args.bus, scenario.duration_s
         )
-        counts = play_realtime(frames, bus, stop, max_late_s=args.max_late)
+        counts = play_realtime(playlist, bus, stop, max_late_s=args.max_late)
     finally:
         bus.shutdown()
     log.info("virtual ECU done: %s; faults: %s", counts, injector.counts)

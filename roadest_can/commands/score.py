@@ -27,6 +27,7 @@ import can
 from roadest_can.canlog import Frame, iter_log
 from roadest_can.errors import BusError, ConfigError, FrameError
 from roadest_can.protocol.codec import decode_frame
+from roadest_can.protocol.status import Status
 from roadest_can.scoring import Score, ThetaScorer
 
 log = logging.getLogger(__name__)
@@ -69,7 +70,7 @@ class ScoreCollector:
         elif name == "RoadEstimate":
             self.estimate_frames += 1
             self.scorer.add_estimate(t_s, values["theta"])
-            self.estimate_status[values["status"].name] += 1
+            self.estimate_status[Status(int(values["status"])).name] += 1
         else:
             self.status_frames += 1
             self.last_status = {k: float(v) for k, v in values.items() if k != "crc"}

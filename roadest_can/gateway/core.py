@@ -25,6 +25,7 @@ from typing import Any
 
 import can
 
+from roadest_can.canlog import Frame
 from roadest_can.errors import InvalidInputError
 from roadest_can.estimators.base import Estimator
 from roadest_can.gateway.config import OutputConfig
@@ -102,8 +103,10 @@ class GatewayCore:
         return self._restore_snapshot
 
     # -- input ------------------------------------------------------------------------------------
-    def on_frame(self, frame: can.Message) -> None:
-        sample = self.gate.process(frame)
+    def on_frame(self, frame: can.Message | Frame) -> None:
+        """Gate one received frame: a ``can.Message``, or replay's cheaper ``canlog.Frame``,
+        which carries the same attributes."""
+        sample = self.gate.process(frame)  # type: ignore[arg-type]  # duck-typed Frame
         if sample is not None:
             self._pending.append(sample)
 
