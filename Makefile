@@ -43,7 +43,7 @@ demo: venv
 
 # Every test: unit, in-process bus, and the vcan tests (natively or inside the project's VM).
 # The container image test (root, podman) is its own target, run by CI after this one.
-test: deps
+test: deps lint
 	$(PY) -m pytest -q -m "not podman"
 
 test-unit: venv
