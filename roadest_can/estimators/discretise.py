@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import math
 
-from roadest_can.physics.lugre import linearise
+from roadest_can.physics.lugre import constants, linearise_flat
 from roadest_can.physics.params import VehicleParams
 
 #: P as (p00, p01, p02, p11, p12, p22)
@@ -62,16 +62,22 @@ def propagate(
     s0, s1, s2 = W
     q0, q1, q2 = q_c
     g0 = g1 = g2 = 0.0
+    k = constants(p)
+    braking = u < 0.0
     remaining = dt_s
     while remaining > 0.0:
-        lin = linearise(v, w, z, u, theta, p)
-        (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = lin.dfdx
-        f0, f1, f2 = lin.f
-        g0, g1, g2 = lin.dfdtheta
-        if u < 0.0 and w <= 0.0 and f1 <= 0.0:  # brake lock (module doc)
+        f0, f1, f2, a00, a01, a02, a10, a11, a12, a20, a21, a22, g0, g1, g2, _ = linearise_flat(
+            v, w, z, u, theta, k
+        )
+        if braking and w <= 0.0 and f1 <= 0.0:  # brake lock (module doc)
             w = 0.0
             f1 = g1 = a10 = a11 = a12 = 0.0
-        stiff = max(abs(a00), abs(a11), abs(a22))
+        # stiff = max(|a00|, |a11|, |a22|), written out (no builtin call; same result as max)
+        stiff = abs(a00)
+        if abs(a11) > stiff:
+            stiff = abs(a11)
+        if abs(a22) > stiff:
+            stiff = abs(a22)
         h = remaining if remaining <= max_substep_s else max_substep_s
         if h * stiff > STIFF_LIMIT:
             h = STIFF_LIMIT / stiff
@@ -83,7 +89,7 @@ def propagate(
         v += h * f0 + hh * (a00 * f0 + a01 * f1 + a02 * f2)
         w += h * f1 + hh * (a10 * f0 + a11 * f1 + a12 * f2)
         z += h * f2 + hh * (a20 * f0 + a21 * f1 + a22 * f2)
-        if u < 0.0 and w < 0.0:
+        if braking and w < 0.0:
             w = 0.0  # the brake cannot turn the wheel backwards: it locks within this substep
             g1 = 0.0
         # Phi = I + h A + h^2/2 A^2
@@ -129,18 +135,22 @@ def sym_to_rows(P: Sym3) -> list[list[float]]:
 def is_covariance(P: Sym3) -> bool:
     """Finite, positive diagonal, and positive leading minors (a cheap PSD check for 3x3)."""
     p00, p01, p02, p11, p12, p22 = P
-    if not all(math.isfinite(q) for q in P):
+    # a finite sum means every entry is finite (an inf or NaN entry makes the sum inf or NaN);
+    # only a non-finite sum (possibly an overflow of finite entries) needs the per-entry test
+    if not math.isfinite(p00 + p01 + p02 + p11 + p12 + p22) and not all(
+        math.isfinite(q) for q in P
+    ):
         return False
     if p00 <= 0.0 or p11 <= 0.0 or p22 <= 0.0:
         return False
-    minor = p00 * p11 - p01 * p01
+    if not p00 * p11 - p01 * p01 >= -1e-12 * p00 * p11:  # leading 2x2 minor (NaN fails)
+        return False
     det = (
         p00 * (p11 * p22 - p12 * p12)
         - p01 * (p01 * p22 - p12 * p02)
         + p02 * (p01 * p12 - p11 * p02)
     )
-    scale = p00 * p11 * p22
-    return minor >= -1e-12 * p00 * p11 and det >= -1e-9 * scale
+    return det >= -1e-9 * (p00 * p11 * p22)
 
 
 #: augmented covariance of (v, omega, z, theta): (p00, p01, p02, p03, p11, p12, p13, p22, p23, p33)
@@ -170,16 +180,22 @@ def propagate_augmented(
     p00, p01, p02, p03, p11, p12, p13, p22, p23, p33 = P
     q0, q1, q2 = q_c
     g1 = 0.0
+    k = constants(p)
+    braking = u < 0.0
     remaining = dt_s
     while remaining > 0.0:
-        lin = linearise(v, w, z, u, theta, p)
-        (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = lin.dfdx
-        f0, f1, f2 = lin.f
-        g0, g1, g2 = lin.dfdtheta
-        if u < 0.0 and w <= 0.0 and f1 <= 0.0:  # brake lock (module doc)
+        f0, f1, f2, a00, a01, a02, a10, a11, a12, a20, a21, a22, g0, g1, g2, _ = linearise_flat(
+            v, w, z, u, theta, k
+        )
+        if braking and w <= 0.0 and f1 <= 0.0:  # brake lock (module doc)
             w = 0.0
             f1 = g1 = a10 = a11 = a12 = 0.0
-        stiff = max(abs(a00), abs(a11), abs(a22))
+        # stiff = max(|a00|, |a11|, |a22|), written out (no builtin call; same result as max)
+        stiff = abs(a00)
+        if abs(a11) > stiff:
+            stiff = abs(a11)
+        if abs(a22) > stiff:
+            stiff = abs(a22)
         h = remaining if remaining <= max_substep_s else max_substep_s
         if h * stiff > STIFF_LIMIT:
             h = STIFF_LIMIT / stiff
@@ -190,7 +206,7 @@ def propagate_augmented(
         v += h * f0 + hh * (a00 * f0 + a01 * f1 + a02 * f2)
         w += h * f1 + hh * (a10 * f0 + a11 * f1 + a12 * f2)
         z += h * f2 + hh * (a20 * f0 + a21 * f1 + a22 * f2)
-        if u < 0.0 and w < 0.0:
+        if braking and w < 0.0:
             w = 0.0  # the brake cannot turn the wheel backwards: it locks within this substep
             g1 = 0.0
         b00 = 1.0 + h * a00 + hh * (a00 * a00 + a01 * a10 + a02 * a20)
@@ -264,7 +280,12 @@ def sym4_to_rows(P: Sym4) -> list[list[float]]:
 def is_covariance4(P: Sym4) -> bool:
     """Finite and positive definite (Cholesky on the 4x4, written out)."""
     p00, p01, p02, p03, p11, p12, p13, p22, p23, p33 = P
-    if not all(math.isfinite(q) for q in P) or p00 <= 0.0:
+    # finite sum => every entry finite (see is_covariance); else the per-entry test decides
+    if not math.isfinite(p00 + p01 + p02 + p03 + p11 + p12 + p13 + p22 + p23 + p33) and not all(
+        math.isfinite(q) for q in P
+    ):
+        return False
+    if p00 <= 0.0:
         return False
     l00 = math.sqrt(p00)
     l10, l20, l30 = p01 / l00, p02 / l00, p03 / l00

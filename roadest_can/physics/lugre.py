@@ -77,52 +77,124 @@ def tyre_force(v: float, omega: float, z: float, theta: float, p: VehicleParams)
     return derivatives(v, omega, z, 0.0, theta, p)[0] * p.m
 
 
+class LugreConstants:
+    """The parameter products :func:`linearise_flat` needs, bound once (attribute lookups on
+    :class:`VehicleParams` are a large part of the hot path). Each is the product the written-out
+    formula of :func:`linearise` forms first, in the same order, so the results are bit-identical
+    (no reciprocals: ``x / m`` is not ``x * (1/m)``)."""
+
+    __slots__ = (
+        "r", "neg_r", "ev2", "ew2", "v_s", "two_v_s", "mu_c", "dmu", "s0", "neg_s0", "s1",
+        "kr", "neg_kr", "L", "fn", "fn_s1", "fn_s2", "fn_s2_r", "m", "j", "sw", "s2_wheel",
+    )  # fmt: skip
+
+    def __init__(self, p: VehicleParams) -> None:
+        self.r = p.r
+        self.neg_r = -p.r
+        self.ev2 = p.abs_eps_m_s * p.abs_eps_m_s
+        self.ew2 = p.abs_eps_rad_s * p.abs_eps_rad_s
+        self.v_s = p.v_s
+        self.two_v_s = 2.0 * p.v_s
+        self.mu_c = p.mu_c
+        self.dmu = p.mu_s - p.mu_c
+        self.s0 = p.sigma0
+        self.neg_s0 = -p.sigma0
+        self.s1 = p.sigma1
+        self.kr = p.kappa * p.r
+        self.neg_kr = -p.kappa * p.r
+        self.L = p.L
+        self.fn = p.Fn
+        self.fn_s1 = p.Fn * p.sigma1
+        self.fn_s2 = p.Fn * p.sigma2
+        self.fn_s2_r = p.Fn * p.sigma2 * p.r
+        self.m = p.m
+        self.j = p.J
+        self.sw = p.sigma_omega
+        self.s2_wheel = p.sigma2_in_wheel_row
+
+
+#: id(params) -> (params, constants); holding ``params`` keeps its id from being reused
+_CONSTANTS: dict[int, tuple[VehicleParams, LugreConstants]] = {}
+
+
+def constants(p: VehicleParams) -> LugreConstants:
+    """The :class:`LugreConstants` of ``p``, built once per parameter object."""
+    entry = _CONSTANTS.get(id(p))
+    if entry is not None and entry[0] is p:
+        return entry[1]
+    if len(_CONSTANTS) >= 32:  # bounded: tests and tuning build many parameter sets
+        _CONSTANTS.clear()
+    k = LugreConstants(p)
+    _CONSTANTS[id(p)] = (p, k)
+    return k
+
+
+#: (f0, f1, f2, a00, a01, a02, a10, a11, a12, a20, a21, a22, g0, g1, g2, force_n)
+Flat16 = tuple[
+    float, float, float, float, float, float, float, float,
+    float, float, float, float, float, float, float, float,
+]  # fmt: skip
+
+
+def linearise_flat(
+    v: float, omega: float, z: float, u: float, theta: float, k: LugreConstants
+) -> Flat16:
+    """:func:`linearise` as one flat tuple ``(f, df/dx by rows, df/dtheta, F)`` (the hot path)."""
+    vr = k.r * omega - v
+    a = math.sqrt(vr * vr + k.ev2)
+    da = vr / a  # d|v_r|/dv_r
+    w = math.sqrt(omega * omega + k.ew2)
+    dw = omega / w  # d|omega|/domega
+    s = math.sqrt(a / k.v_s)
+    e = k.dmu * math.exp(-s)
+    g = k.mu_c + e
+    dg = -e * da / (k.two_v_s * s)  # dg/dv_r
+    ratio = a / g
+    dratio = (da * g - a * dg) / (g * g)  # d(|v_r|/g)/dv_r
+    theta_s0 = theta * k.s0
+    L = k.L
+    c = theta_s0 * ratio + k.kr * w / L
+    zdot = vr - c * z
+    # partial derivatives of z' with respect to v_r, omega (beyond v_r), z and theta
+    dzd_vr = 1.0 - theta_s0 * dratio * z
+    dzd_w = k.neg_kr * dw * z / L
+    dzd_z = -c
+    dzd_theta = k.neg_s0 * ratio * z
+    dz_dv = -dzd_vr
+    dz_domega = k.r * dzd_vr + dzd_w
+
+    fn, fn_s1 = k.fn, k.fn_s1
+    f_bristle = fn * (k.s0 * z + k.s1 * zdot)
+    force = f_bristle + k.fn_s2 * vr
+    # dF/d(v, omega, z) and dF/dtheta
+    db_dv, db_dw, db_dz = fn_s1 * dz_dv, fn_s1 * dz_domega, fn * (k.s0 + k.s1 * dzd_z)
+    df_dv, df_dw = db_dv - k.fn_s2, db_dw + k.fn_s2_r
+    df_dtheta = fn_s1 * dzd_theta
+    if k.s2_wheel:
+        wheel_force, dw_dv, dw_dw = force, df_dv, df_dw
+    else:
+        wheel_force, dw_dv, dw_dw = f_bristle, db_dv, db_dw
+    m, j, neg_r = k.m, k.j, k.neg_r
+    return (
+        force / m, (u - k.r * wheel_force - k.sw * omega) / j, zdot,
+        df_dv / m, df_dw / m, db_dz / m,
+        neg_r * dw_dv / j, (neg_r * dw_dw - k.sw) / j, neg_r * db_dz / j,
+        dz_dv, dz_domega, dzd_z,
+        df_dtheta / m, neg_r * df_dtheta / j, dzd_theta,
+        force,
+    )  # fmt: skip
+
+
 def linearise(
     v: float, omega: float, z: float, u: float, theta: float, p: VehicleParams
 ) -> Linearisation:
     """``f`` and its analytic Jacobians ``df/dx`` (3x3) and ``df/dtheta`` (3)."""
-    eps_v = p.abs_eps_m_s
-    vr = p.r * omega - v
-    a = math.sqrt(vr * vr + eps_v * eps_v)
-    da = vr / a  # d|v_r|/dv_r
-    w = math.sqrt(omega * omega + p.abs_eps_rad_s * p.abs_eps_rad_s)
-    dw = omega / w  # d|omega|/domega
-    s = math.sqrt(a / p.v_s)
-    e = (p.mu_s - p.mu_c) * math.exp(-s)
-    g = p.mu_c + e
-    dg = -e * da / (2.0 * p.v_s * s)  # dg/dv_r
-    ratio = a / g
-    dratio = (da * g - a * dg) / (g * g)  # d(|v_r|/g)/dv_r
-    c = theta * p.sigma0 * ratio + p.kappa * p.r * w / p.L
-    zdot = vr - c * z
-    # partial derivatives of z' with respect to v_r, omega (beyond v_r), z and theta
-    dzd_vr = 1.0 - theta * p.sigma0 * dratio * z
-    dzd_w = -p.kappa * p.r * dw * z / p.L
-    dzd_z = -c
-    dzd_theta = -p.sigma0 * ratio * z
-    dz_dv = -dzd_vr
-    dz_domega = p.r * dzd_vr + dzd_w
-
-    fn, s0, s1, s2 = p.Fn, p.sigma0, p.sigma1, p.sigma2
-    f_bristle = fn * (s0 * z + s1 * zdot)
-    force = f_bristle + fn * s2 * vr
-    # dF/d(v, omega, z) and dF/dtheta
-    db_dv, db_dw, db_dz = fn * s1 * dz_dv, fn * s1 * dz_domega, fn * (s0 + s1 * dzd_z)
-    df_dv, df_dw = db_dv - fn * s2, db_dw + fn * s2 * p.r
-    df_dtheta = fn * s1 * dzd_theta
-    if p.sigma2_in_wheel_row:
-        wheel_force, dw_dv, dw_dw = force, df_dv, df_dw
-    else:
-        wheel_force, dw_dv, dw_dw = f_bristle, db_dv, db_dw
-    m, j, r = p.m, p.J, p.r
-    f = (force / m, (u - r * wheel_force - p.sigma_omega * omega) / j, zdot)
-    dfdx = (
-        (df_dv / m, df_dw / m, db_dz / m),
-        (-r * dw_dv / j, (-r * dw_dw - p.sigma_omega) / j, -r * db_dz / j),
-        (dz_dv, dz_domega, dzd_z),
+    f0, f1, f2, a00, a01, a02, a10, a11, a12, a20, a21, a22, g0, g1, g2, force = linearise_flat(
+        v, omega, z, u, theta, constants(p)
     )
-    dfdtheta = (df_dtheta / m, -r * df_dtheta / j, dzd_theta)
-    return Linearisation(f, dfdx, dfdtheta, force)
+    return Linearisation(
+        (f0, f1, f2), ((a00, a01, a02), (a10, a11, a12), (a20, a21, a22)), (g0, g1, g2), force
+    )
 
 
 def steady_state_force(vr: float, omega: float, theta: float, p: VehicleParams) -> float:
