@@ -16,16 +16,21 @@ J: 0.2344           # kg m^2 wheel inertia (Table 1)
 Fn: 14.0            # N      normal load (Table 1 writes kg m^2/s^2; it multiplies a dimensionless F/Fn)
 kappa: 1.1          # -      Deur's lumped-model factor (Table 1; Deur 2001: ~1 at full sliding, ~2 at small slip)
 
-# Not in the paper. Eq. (2) has a viscous wheel-bearing term sigma_omega*omega, Table 1 gives no value.
-# 1e-3 N m s/rad: at omega = 120 rad/s (30 m/s) it is 0.12 N m, about 5 % of the largest tyre torque
-# this model carries on dry road (mu_s*Fn*r ~ 3 N m), which is the order of real bearing/brake drag
-# relative to tyre torque. Both the plant and the estimator use it (a known, calibrated drag).
-sigma_omega: 0.001  # N m s/rad
+# Not in the paper. Eq. (2) has a viscous wheel-bearing term sigma_omega*omega; Table 1 gives no
+# value, so its simulations cannot have used one we could know. 0 here: the paper's parameter set
+# as printed, and what an independent implementation of eq. (7) from Table 1 has. Set it for a real
+# vehicle, calibrated: theta is weakly observable at the slips of normal braking, so an unmodelled
+# wheel torque maps into a large theta error (measured: plant and estimator disagreeing by
+# 0.001 N m s/rad, i.e. 0.12 N m at 30 m/s, raised the theta ISE of the paper scenario from 0.02 to
+# 3.2; `docs/model.md`). Both the plant and the estimators use this value.
+sigma_omega: 0.0    # N m s/rad
 
-# Model form. The paper's eq. (1)/(3) put sigma2*v_r into F, and F drives both the car and the
-# wheel; eq. (7) keeps sigma2*v_r in the v row only. true = the consistent physics (F of eq. (3) in
-# both rows); false = eq. (7) literally. sigma2 is tiny, so the two differ by under 0.1 %.
-sigma2_in_wheel_row: true
+# Model form. Eq. (1)/(3) put sigma2*v_r into F, which drives both the car and the wheel; eq. (7),
+# the model the paper simulates, keeps sigma2*v_r in the v row only. false = eq. (7) as printed
+# (the default: the paper's model, and what a reader implementing eq. (7) gets); true = F of
+# eq. (3) in both rows. sigma2 is tiny, yet the estimate notices: an eq. (7) plant read with the
+# other form doubled the theta ISE of the paper scenario (0.02 -> 0.04).
+sigma2_in_wheel_row: false
 
 # Smoothing of |x| as sqrt(x^2 + eps^2), so that |v_r|, sqrt(|v_r/v_s|) and |omega| are
 # differentiable at 0 (see roadest_can/physics/lugre.py). Far below the slip speeds that matter.

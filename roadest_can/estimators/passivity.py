@@ -97,10 +97,12 @@ class PassivityObserver:
         a = p.sigma0 * a_abs / g
         beta = p.kappa * p.r * math.sqrt(y * y + p.abs_eps_rad_s * p.abs_eps_rad_s) / p.L
         zdot = vr - (th * a + beta) * z
-        force = p.Fn * (p.sigma0 * z + p.sigma1 * zdot + p.sigma2 * vr)
+        bristle = p.Fn * (p.sigma0 * z + p.sigma1 * zdot)
+        force = bristle + p.Fn * p.sigma2 * vr
+        wheel_force = force if p.sigma2_in_wheel_row else bristle  # eq. (7) by default
         e = y - w
         phi = p.r * p.Fn * p.sigma1 * a * z / p.J
-        wdot = (self._u - p.r * force - p.sigma_omega * w) / p.J + self.l_omega * e
+        wdot = (self._u - p.r * wheel_force - p.sigma_omega * w) / p.J + self.l_omega * e
         if self._u < 0.0 and w <= 0.0 and wdot <= 0.0:
             wdot = phi = 0.0  # brake lock: omega held at 0, theta has no effect on it
         self._phi = phi

@@ -30,8 +30,8 @@ class VehicleParams:
     J: float = 0.2344  #: kg m^2, wheel inertia
     Fn: float = 14.0  #: N, normal load
     kappa: float = 1.1  #: Deur's lumped-model factor
-    sigma_omega: float = 0.001  #: N m s/rad, viscous wheel friction (not in the paper)
-    sigma2_in_wheel_row: bool = True  #: F of eq. (3) in both rows (False: eq. (7) literally)
+    sigma_omega: float = 0.0  #: N m s/rad, viscous wheel friction (not in Table 1)
+    sigma2_in_wheel_row: bool = False  #: False: eq. (7) as printed; True: F of eq. (3) in both rows
     abs_eps_m_s: float = 1.0e-4  #: m/s, smoothing of |v_r|
     abs_eps_rad_s: float = 1.0e-3  #: rad/s, smoothing of |omega|
 

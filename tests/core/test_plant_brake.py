@@ -19,15 +19,18 @@ P = load_vehicle_params()
 def _run(plant: WheelPlant, phases: list[tuple[float, float]], theta: float = 1.0) -> np.ndarray:
     """Advance in 1 ms steps through (duration_s, torque_nm) phases.
 
-    Rows: t, v, omega, z, locked, |r*F|.
+    Rows: t, v, omega, z, locked, |r*F_w| (the tyre torque on the wheel: F of eq. (3), without
+    its sigma2 term in eq. (7)'s wheel row unless ``sigma2_in_wheel_row``).
     """
     rows = []
     for duration_s, torque_nm in phases:
         for _ in range(round(duration_s * 1000)):
             plant.advance(1e-3, torque_nm, theta)
-            rows.append(
-                (plant.t_s, *plant.state, float(plant.locked), abs(P.r * plant.tyre_force_n))
-            )
+            v, omega, _ = plant.state
+            wheel_force = plant.tyre_force_n
+            if not P.sigma2_in_wheel_row:
+                wheel_force -= P.Fn * P.sigma2 * lugre.slip_speed(v, omega, P)
+            rows.append((plant.t_s, *plant.state, float(plant.locked), abs(P.r * wheel_force)))
     return np.array(rows)
 
 
