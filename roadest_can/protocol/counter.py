@@ -58,9 +58,14 @@ class CounterConfig:
 
 
 class CounterSupervisor:
-    """The counter state of one input message."""
+    """The counter state of one input message.
 
-    __slots__ = ("config", "_last", "_sync_left", "_modulus", "_max_delta")
+    ``next_ok`` is the counter value that :meth:`check` would classify ``OK`` (the in-sequence
+    frame), or -1 when none would (no baseline, or a resync under way): the gate compares against
+    it and calls :meth:`check` only for every other value.
+    """
+
+    __slots__ = ("config", "_last", "_sync_left", "_modulus", "_max_delta", "next_ok")
 
     def __init__(self, config: CounterConfig | None = None) -> None:
         self.config = config or CounterConfig()
@@ -68,11 +73,16 @@ class CounterSupervisor:
         self._max_delta = self.config.max_delta
         self._last: int | None = None
         self._sync_left = 0
+        self.next_ok = -1
+
+    def _moved(self, last: int | None, sync_left: int) -> None:
+        self._last = last
+        self._sync_left = sync_left
+        self.next_ok = -1 if last is None or sync_left else (last + 1) % self._modulus
 
     def reset(self) -> None:
         """Forget the sequence: the next frame is ``INITIAL``."""
-        self._last = None
-        self._sync_left = 0
+        self._moved(None, 0)
 
     @property
     def last(self) -> int | None:
@@ -87,18 +97,14 @@ class CounterSupervisor:
         if delta == 0:
             return CounterVerdict.REPEATED
         if delta > self._max_delta:
-            self._last = counter
-            self._sync_left = self.config.sync_frames
+            self._moved(counter, self.config.sync_frames)
             return CounterVerdict.WRONG_SEQUENCE
         if self._sync_left:
-            if delta == 1:
-                self._sync_left -= 1
-            else:
-                self._sync_left = self.config.sync_frames
-            self._last = counter
+            self._moved(counter, self._sync_left - 1 if delta == 1 else self.config.sync_frames)
             return CounterVerdict.SYNC
         return CounterVerdict.OK if delta == 1 else CounterVerdict.OK_SOME_LOST
 
     def commit(self, counter: int) -> None:
-        """Record the counter of a frame that passed every check."""
+        """Record the counter of a frame that passed every check (no resync is under way then)."""
         self._last = counter
+        self.next_ok = (counter + 1) % self._modulus

@@ -6,10 +6,13 @@ The CRC is ``cantools.autosar.end_to_end.compute_profile2_crc(payload, data_id)`
 a second, and cantools' bitwise CRC costs about four times a whole cantools decode;
 :func:`profile2_crc_fast` gets the same number from a 256-entry table built at import from the CRC
 parameters that cantools uses (``crccheck.crc.Crc8Autosar``) and checked there against cantools on
-known payloads. :func:`protect` (the senders) uses the table too.
+known payloads. :func:`protect` (the senders) uses the table too; :func:`profile2_crc_for` is the
+receiver's per-input form, the data ID and final XOR folded into a second table.
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable
 
 from cantools.autosar.end_to_end import compute_profile2_crc
 from crccheck.crc import Crc8Autosar  # the class cantools' compute_profile2_crc uses
@@ -47,6 +50,25 @@ def profile2_crc_fast(payload: bytes | bytearray, data_id: int) -> int:
     for byte in payload[1:]:
         crc = table[crc ^ byte]
     return table[crc ^ data_id] ^ _XOR_OUT
+
+
+def profile2_crc_for(data_id: int) -> Callable[[bytes | bytearray], int]:
+    """``payload -> profile2_crc_fast(payload, data_id)`` for one data ID (checked against cantools
+    as it is built): the last table step and the final XOR are one lookup in a table for that ID."""
+    table = _TABLE
+    final = tuple(table[crc ^ data_id] ^ _XOR_OUT for crc in range(256))
+    init = _INIT
+
+    def crc(payload: bytes | bytearray) -> int:
+        value = init
+        for byte in payload[1:]:
+            value = table[value ^ byte]
+        return final[value]
+
+    for payload in (b"\x00\x00", bytes(range(8)), b"\xff" * 5):
+        if crc(payload) != profile2_crc(payload, data_id):
+            raise RuntimeError(f"CRC table for data ID {data_id:#x} disagrees with cantools")
+    return crc
 
 
 def protect(payload: bytes | bytearray, counter: int, data_id: int) -> bytearray:

@@ -70,29 +70,37 @@ class InputValidity:
 class Freshness:
     """Arrival times of one input's accepted frames."""
 
-    __slots__ = ("config", "last_t_s", "_intervals", "_period_s", "_timeout_s", "_since_update")
+    __slots__ = ("config", "last_t_s", "_intervals", "_period_s", "_timeout_s", "_until_update")
 
     def __init__(self, config: FreshnessConfig | None = None) -> None:
         self.config = config or FreshnessConfig()
         self.last_t_s: float | None = None
         self._intervals: deque[float] = deque(maxlen=self.config.window)
-        self._since_update = 0
-        self._set_period(self._current_period())
+        self._update()
 
-    def _set_period(self, period_s: float) -> None:
-        self._period_s = period_s
-        self._timeout_s = self.config.timeout_factor * period_s  # read on every frame
-
-    def _current_period(self) -> float:
+    def _update(self) -> None:
+        """Re-take the period (configured, or the clipped median of the intervals) and timeout."""
         cfg = self.config
-        if cfg.period_s is not None:
-            return cfg.period_s
-        if len(self._intervals) < cfg.min_intervals:
-            return cfg.max_period_s
-        ordered = sorted(self._intervals)
-        mid = len(ordered) // 2
-        median = ordered[mid] if len(ordered) % 2 else 0.5 * (ordered[mid - 1] + ordered[mid])
-        return min(max(median, cfg.min_period_s), cfg.max_period_s)
+        intervals = self._intervals
+        n = len(intervals)
+        period_s = cfg.period_s
+        if period_s is None:
+            if n < cfg.min_intervals:
+                period_s = cfg.max_period_s
+            else:
+                ordered = sorted(intervals)
+                mid = n // 2
+                period_s = ordered[mid] if n & 1 else 0.5 * (ordered[mid - 1] + ordered[mid])
+                if period_s < cfg.min_period_s:  # clipped (min_period_s <= max_period_s)
+                    period_s = cfg.min_period_s
+                elif period_s > cfg.max_period_s:
+                    period_s = cfg.max_period_s
+        self._period_s = period_s
+        self._timeout_s = cfg.timeout_factor * period_s  # read on every frame
+        # the median is re-taken every few frames (it is on the hot path), always while learning:
+        # while the next interval leaves at most ``min_intervals`` of them
+        learning = min(n + 1, cfg.window) <= cfg.min_intervals
+        self._until_update = 1 if learning else _UPDATE_EVERY
 
     @property
     def period_s(self) -> float:
@@ -115,16 +123,13 @@ class Freshness:
     def observe(self, t_s: float) -> None:
         """Record an accepted frame at ``t_s`` (not earlier than the previous one)."""
         last = self.last_t_s
+        self.last_t_s = t_s
         if last is not None:
             # an outage is one long interval among ``window``: the median ignores it
-            intervals = self._intervals
-            intervals.append(t_s - last)
-            self._since_update += 1
-            # the median is re-taken every few frames (it is on the hot path), always while learning
-            if self._since_update >= _UPDATE_EVERY or len(intervals) <= self.config.min_intervals:
-                self._since_update = 0
-                self._set_period(self._current_period())
-        self.last_t_s = t_s
+            self._intervals.append(t_s - last)
+            self._until_update -= 1
+            if not self._until_update:
+                self._update()
 
     def restart(self) -> None:
         """Forget the last arrival (the time base changed); the learned period is kept."""

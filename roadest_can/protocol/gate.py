@@ -12,7 +12,6 @@ timestamp, counter, finiteness and range of the used signals.
 from __future__ import annotations
 
 import enum
-import functools
 import logging
 import math
 import os
@@ -27,7 +26,7 @@ from roadest_can.errors import ConfigError
 from roadest_can.protocol.checksum import ChecksumFn, make_checksum
 from roadest_can.protocol.counter import CounterConfig, CounterSupervisor, CounterVerdict
 from roadest_can.protocol.dbc import roadest_db
-from roadest_can.protocol.e2e import default_data_id, profile2_crc_fast
+from roadest_can.protocol.e2e import default_data_id, profile2_crc_for
 from roadest_can.protocol.freshness import (
     Freshness,
     FreshnessConfig,
@@ -35,7 +34,7 @@ from roadest_can.protocol.freshness import (
     InputValidity,
     absent,
 )
-from roadest_can.protocol.layout import compile_decoder
+from roadest_can.protocol.layout import compile_values
 from roadest_can.protocol.ratelimit import RateLimitedLog
 from roadest_can.protocol.signal_map import InputMap, SignalMap
 from roadest_can.protocol.status import Status
@@ -132,7 +131,12 @@ class GateConfig:
 
 
 class _Input:
-    """Everything the hot path needs about one input message, looked up once."""
+    """Everything the hot path needs about one input message, looked up once.
+
+    ``values(payload)`` gives the used signals as one tuple: the ``fields`` first, then the
+    counter (at ``counter_index``) and the checksum (at ``checksum_index``) when configured; a
+    signal the payload does not carry is ``None``.
+    """
 
     __slots__ = (
         "kind",
@@ -141,11 +145,13 @@ class _Input:
         "is_extended",
         "is_fd",
         "length",
-        "decode",
-        "crc_data_id",
+        "values",
+        "crc",
         "checksum",
         "checksum_signal",
+        "checksum_index",
         "counter_signal",
+        "counter_index",
         "counter",
         "fields",
         "factor",
@@ -172,20 +178,44 @@ class _Input:
         self.is_fd = message.is_fd
         self.length = message.length
         # the used signals only, by the layout cantools defines (protocol.layout), else cantools
-        used = [name for name, _, _ in fields] + [
-            n for n in (counter_signal, checksum_signal) if n is not None
-        ]
-        self.decode: Callable[[bytes | bytearray], Any] = compile_decoder(
+        used = [name for name, _, _ in fields]
+        self.counter_index = self.checksum_index = -1
+        if counter_signal is not None:
+            self.counter_index = len(used)
+            used.append(counter_signal)
+        if checksum_signal is not None:
+            self.checksum_index = len(used)
+            used.append(checksum_signal)
+        self.values: Callable[[bytes | bytearray], tuple[Any, ...]] = compile_values(
             message, used
-        ) or functools.partial(message.decode, decode_choices=False)
-        self.crc_data_id = crc_data_id
+        ) or _cantools_values(message, tuple(used))
+        self.crc = None if crc_data_id is None else profile2_crc_for(crc_data_id)
         self.checksum = checksum
         self.checksum_signal = checksum_signal
         self.counter_signal = counter_signal
         self.counter = counter
-        self.fields = fields
+        #: (name, low, high, bounded): bounded when both limits are finite (the range check alone
+        #: then rejects infinities and NaN; which of the two reasons is sorted out on rejection)
+        self.fields = tuple(
+            (name, low, high, math.isfinite(low) and math.isfinite(high))
+            for name, low, high in fields
+        )
         self.factor = factor
         self.freshness = freshness
+
+
+def _cantools_values(
+    message: Message, names: tuple[str, ...]
+) -> Callable[[bytes | bytearray], tuple[Any, ...]]:
+    """``compile_values`` through cantools ``Message.decode`` (a layout not compiled)."""
+    decode = message.decode
+
+    def values(payload: bytes | bytearray) -> tuple[Any, ...]:
+        decoded = decode(payload, decode_choices=False)
+        assert isinstance(decoded, dict)
+        return tuple(decoded.get(name) for name in names)
+
+    return values
 
 
 def _fields(message: Message, names: tuple[str, ...]) -> tuple[tuple[str, float, float], ...]:
@@ -367,24 +397,24 @@ class InputGate:
             detail = f"{len(data)} bytes, DLC {msg.dlc}, want {inp.length}"
             self._reject(RejectReason.WRONG_DLC, msg, detail)
             return None
-        crc_data_id = inp.crc_data_id
-        if crc_data_id is not None and data[0] != profile2_crc_fast(data, crc_data_id):
+        crc = inp.crc
+        if crc is not None and data[0] != crc(data):
             self._reject(RejectReason.CRC_MISMATCH, msg, inp.name)
             return None
         try:
-            values = inp.decode(data)
+            values = inp.values(data)
         except Exception as exc:  # cantools raises several types for undecodable payloads
             self._reject(RejectReason.DECODE_ERROR, msg, exc)
             return None
         if inp.checksum is not None:
             expected = inp.checksum(msg.arbitration_id, bytes(data))
-            if values.get(inp.checksum_signal) != expected:
+            if values[inp.checksum_index] != expected:
                 self._reject(RejectReason.CRC_MISMATCH, msg, inp.name)
                 return None
         t_s = msg.timestamp
         freshness = inp.freshness
         last_t_s = freshness.last_t_s
-        if not math.isfinite(t_s):
+        if not _isfinite(t_s):
             self._reject(RejectReason.TIMESTAMP, msg, f"t={t_s}")
             return None
         if last_t_s is not None and t_s < last_t_s:
@@ -401,30 +431,28 @@ class InputGate:
         if counter is not None:
             if last_t_s is not None and t_s - last_t_s > freshness._timeout_s:
                 counter.reset()  # after a timeout the sender may have restarted
-            count = values.get(inp.counter_signal)
+            count = values[inp.counter_index]
             if count is None:
                 self._reject(RejectReason.MISSING_SIGNAL, msg, inp.counter_signal)
                 return None
-            verdict = counter.check(count)
-            if verdict not in _ACCEPTED_COUNTER:
-                self._reject(_COUNTER_REJECT[verdict], msg, f"counter {count}")
-                return None
+            if count != counter.next_ok:  # the in-sequence frame needs no classification
+                verdict = counter.check(count)
+                if verdict not in _ACCEPTED_COUNTER:
+                    self._reject(_COUNTER_REJECT[verdict], msg, f"counter {count}")
+                    return None
         fields = inp.fields
         total = 0.0
-        for name, low, high in fields:
-            value = values.get(name)
+        for value, (name, low, high, bounded) in zip(values, fields, strict=False):
             if value is None:
                 self._reject(RejectReason.MISSING_SIGNAL, msg, name)
                 return None
-            if not math.isfinite(value):
-                self._reject(RejectReason.NOT_FINITE, msg, f"{name}={value}")
-                return None
-            if not low <= value <= high:
-                self._reject(RejectReason.OUT_OF_RANGE, msg, f"{name}={value}")
+            if not (low <= value <= high and (bounded or _isfinite(value))):
+                reason = RejectReason.OUT_OF_RANGE if _isfinite(value) else RejectReason.NOT_FINITE
+                self._reject(reason, msg, f"{name}={value}")
                 return None
             total += value
         si = inp.factor * total / len(fields)
-        if not math.isfinite(si):  # pragma: no cover - finite inputs and a finite factor
+        if not _isfinite(si):  # pragma: no cover - finite inputs and a finite factor
             self._reject(RejectReason.NOT_FINITE, msg, f"{inp.kind}={si}")
             return None
         if counter is not None:
@@ -434,6 +462,7 @@ class InputGate:
         return _new_sample(InputSample, (inp.kind, t_s, si))  # InputSample(...) without its __new__
 
 
+_isfinite = math.isfinite
 _new_sample = tuple.__new__
 _ACCEPTED_COUNTER = frozenset(
     {CounterVerdict.INITIAL, CounterVerdict.OK, CounterVerdict.OK_SOME_LOST}

@@ -11,8 +11,8 @@ times a second.
 
 Only what is plainly expressible is compiled: little-endian (Intel) integer signals with a linear
 or identity conversion (a value table may be attached: decoding gives the number), in a
-non-multiplexed, non-container message. For anything else :func:`compile_decoder` and
-:func:`compile_encoder` return ``None`` and the caller keeps cantools.
+non-multiplexed, non-container message. For anything else :func:`compile_values`,
+:func:`compile_decoder` and :func:`compile_encoder` return ``None`` and the caller keeps cantools.
 Each compiled function is checked against cantools on deterministic payloads (or values) as it is
 built; a disagreement raises ``RuntimeError`` (a bug here, never a silent difference).
 """
@@ -33,6 +33,7 @@ from cantools.database.conversion import (
 )
 
 Decoder = Callable[[bytes | bytearray], dict[str, float]]
+Values = Callable[[bytes | bytearray], tuple[float, ...]]
 Encoder = Callable[[Mapping[str, float]], bytes]
 
 #: payloads (decode) or value sets (encode) a compiled function is checked on at build time
@@ -61,16 +62,22 @@ def _compilable(message: Message) -> bool:
     return not message.is_container and not message.is_multiplexed()
 
 
-def compile_decoder(message: Message, names: Sequence[str]) -> Decoder | None:
-    """``payload -> {name: value}`` for ``names`` of ``message``, as ``message.decode`` gives them
-    (``decode_choices=False``); ``None`` when a signal's layout is not compiled (module doc).
+def compile_values(message: Message, names: Sequence[str]) -> Values | None:
+    """``payload -> (value, ...)``: the values of ``names`` of ``message`` in that order, as
+    ``message.decode(payload, decode_choices=False)`` gives them; ``None`` when a signal's layout
+    is not compiled (module doc).
 
-    The payload must already have the message's length (the gate checks it first).
+    The function is straight-line Python generated from the layout integers (as ``dataclasses``
+    generates ``__init__``): one ``int.from_bytes``, then per signal a shift, a mask, the sign
+    extension and the scaling, no loop and no dict. The payload must already have the message's
+    length (the gate checks it first).
     """
     if not _compilable(message):
         return None
-    specs = []
-    for name in dict.fromkeys(names):
+    lines = ["def values(payload):", "    bits = from_bytes(payload, 'little')"]
+    namespace: dict[str, object] = {"from_bytes": int.from_bytes}
+    results = []
+    for k, name in enumerate(names):
         signal = message.get_signal_by_name(name)
         if not _simple(signal):
             return None
@@ -78,32 +85,38 @@ def compile_decoder(message: Message, names: Sequence[str]) -> Decoder | None:
         conv = BaseConversion.factory(
             scale=signal.conversion.scale, offset=signal.conversion.offset, is_float=False
         )
-        identity = type(conv) is IdentityConversion
-        specs.append(
-            (
-                name,
-                signal.start,
-                (1 << signal.length) - 1,
-                (1 << (signal.length - 1)) if signal.is_signed else 0,
-                1 << signal.length,
-                None if identity else conv.scale,
-                None if identity else conv.offset,
-            )
-        )
-    spec_tuple = tuple(specs)
-    from_bytes = int.from_bytes
+        shifted = f"(bits >> {int(signal.start)})" if signal.start else "bits"
+        lines.append(f"    r{k} = {shifted} & {(1 << signal.length) - 1}")
+        if signal.is_signed:
+            lines.append(f"    if r{k} & {1 << (signal.length - 1)}:")
+            lines.append(f"        r{k} -= {1 << signal.length}")
+        if type(conv) is IdentityConversion:
+            results.append(f"r{k}")
+        else:
+            namespace[f"scale{k}"] = conv.scale
+            namespace[f"offset{k}"] = conv.offset
+            results.append(f"r{k} * scale{k} + offset{k}")
+    lines.append(f"    return ({''.join(r + ', ' for r in results)})")
+    exec("\n".join(lines), namespace)  # noqa: S102 - source built above from layout integers only
+    values: Values = namespace["values"]  # type: ignore[assignment]
+    _check_values(message, values, tuple(names))
+    return values
+
+
+def compile_decoder(message: Message, names: Sequence[str]) -> Decoder | None:
+    """``payload -> {name: value}`` for ``names`` of ``message``, as ``message.decode`` gives them
+    (``decode_choices=False``); ``None`` when a signal's layout is not compiled (module doc).
+
+    The payload must already have the message's length (the gate checks it first).
+    """
+    keys = tuple(dict.fromkeys(names))
+    values = compile_values(message, keys)
+    if values is None:
+        return None
 
     def decode(payload: bytes | bytearray) -> dict[str, float]:
-        bits = from_bytes(payload, "little")
-        out: dict[str, float] = {}
-        for name, start, mask, sign, span, scale, offset in spec_tuple:
-            raw = (bits >> start) & mask
-            if raw & sign:
-                raw -= span
-            out[name] = raw if scale is None else raw * scale + offset  # type: ignore[operator]
-        return out
+        return dict(zip(keys, values(payload), strict=True))
 
-    _check_decoder(message, decode, tuple(s[0] for s in specs))
     return decode
 
 
@@ -131,19 +144,18 @@ def compile_encoder(message: Message) -> Encoder | None:
     return encode if _check_encoder(message, encode) else None
 
 
-def _check_decoder(message: Message, decode: Decoder, names: tuple[str, ...]) -> None:
+def _check_values(message: Message, values: Values, names: tuple[str, ...]) -> None:
     rng = random.Random(message.frame_id)
     payloads = [bytes(message.length), b"\xff" * message.length]
     payloads += [rng.randbytes(message.length) for _ in range(SELF_CHECKS)]
     for payload in payloads:
         reference = message.decode(payload, decode_choices=False)
         assert isinstance(reference, dict)
-        ours = decode(payload)
-        for name in names:
-            if ours[name] != reference[name] or type(ours[name]) is not type(reference[name]):
+        for name, ours in zip(names, values(payload), strict=True):
+            if ours != reference[name] or type(ours) is not type(reference[name]):
                 raise RuntimeError(
                     f"compiled decoder of {message.name}.{name} disagrees with cantools on "
-                    f"{payload.hex()}: {ours[name]!r} != {reference[name]!r}"
+                    f"{payload.hex()}: {ours!r} != {reference[name]!r}"
                 )
 
 
