@@ -442,7 +442,10 @@ class InputGate:
                     return None
         fields = inp.fields
         total = 0.0
-        for value, (name, low, high, bounded) in zip(values, fields, strict=False):
+        index = 0  # a zip over values and fields costs more than the whole check
+        for name, low, high, bounded in fields:
+            value = values[index]
+            index += 1
             if value is None:
                 self._reject(RejectReason.MISSING_SIGNAL, msg, name)
                 return None
