@@ -211,7 +211,7 @@ def _cantools_values(
     decode = message.decode
 
     def values(payload: bytes | bytearray) -> tuple[Any, ...]:
-        decoded = decode(payload, decode_choices=False)
+        decoded = decode(bytes(payload), decode_choices=False)
         assert isinstance(decoded, dict)
         return tuple(decoded.get(name) for name in names)
 
