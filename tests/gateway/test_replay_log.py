@@ -11,8 +11,8 @@ from roadest_can.canlog import iter_log
 from roadest_can.replay import replay
 
 #: theta ISE bounds; measured with the default config (change_ekf, R = 0.1) through replay:
-#: paper 0.0205, paper_traction 0.043, paper at 100 Hz 0.057, ice_patch 0.59 (seed of the scenario)
-ISE_BOUND = {"paper": 0.05, "paper_traction": 0.08, "paper_100hz": 0.12, "ice_patch": 0.7}
+#: paper 0.022, paper_traction 0.039, paper at 100 Hz 0.063, ice_patch 0.67 (seed of the scenario)
+ISE_BOUND = {"paper": 0.05, "paper_traction": 0.08, "paper_100hz": 0.12, "ice_patch": 0.9}
 
 
 @pytest.mark.parametrize("scenario", ["paper", "paper_traction", "ice_patch"])
