@@ -102,6 +102,33 @@ def step_to(name: str, t_s: float, now_s: float) -> tuple[float, float]:
     return t, dt
 
 
+def step_inputs(
+    name: str, t_s: float, now_s: float, value_name: str, value: float
+) -> tuple[float, float, float]:
+    """:func:`step_to` and :func:`finite` of one ``predict``/``update``: ``(t_s, dt_s, value)``.
+
+    The hot path: two ``float()`` and one finiteness test of their sum. Anything unusual (not a
+    number, not finite, time going backwards, or a sum that overflows) goes through
+    :func:`step_to` and :func:`finite`, which raise exactly the errors they always did.
+    """
+    try:
+        t = float(t_s)
+        x = float(value)
+    except (TypeError, ValueError):
+        t = x = math.nan
+    dt = t - now_s
+    if dt >= 0.0 and math.isfinite(t + x):
+        return t, dt, x
+    t, dt = step_to(name, t_s, now_s)
+    return t, dt, finite(f"{name}: {value_name}", value)
+
+
+def all_finite(values: tuple[float, ...]) -> bool:
+    """Every value finite. One sum decides (an inf or NaN makes it inf or NaN); the values are
+    looked at one by one only when the sum is not finite, since finite values can overflow it."""
+    return math.isfinite(sum(values)) or all(math.isfinite(q) for q in values)
+
+
 def snapshot_field(snapshot: dict[str, Any], key: str, shape: tuple[int, ...]) -> np.ndarray:
     """A finite float array from a snapshot, or :class:`InvalidInputError`."""
     if not isinstance(snapshot, dict) or key not in snapshot:

@@ -44,7 +44,13 @@ from typing import Any
 import numpy as np
 
 from roadest_can.errors import InvalidInputError
-from roadest_can.estimators.base import check_kind, finite, reset_values, snapshot_field, step_to
+from roadest_can.estimators.base import (
+    all_finite,
+    check_kind,
+    reset_values,
+    snapshot_field,
+    step_inputs,
+)
 from roadest_can.estimators.discretise import (
     Sym4,
     is_covariance4,
@@ -137,13 +143,11 @@ class ChangeEkf:
         self._p_theta_cap = self.p_theta_max
 
     def predict(self, t_s: float, torque_nm: float) -> None:
-        t, dt = step_to("predict", t_s, self._t)
-        self._u = finite("predict: torque_nm", torque_nm)
+        t, dt, self._u = step_inputs("predict", t_s, self._t, "torque_nm", torque_nm)
         self._advance(t, dt)
 
     def update(self, t_s: float, omega_rad_s: float) -> None:
-        t, dt = step_to("update", t_s, self._t)
-        y = finite("update: omega_rad_s", omega_rad_s)
+        t, dt, y = step_inputs("update", t_s, self._t, "omega_rad_s", omega_rad_s)
         if dt > 0.0:
             self._advance(t, dt)
         v, w, z = self._x
@@ -164,14 +168,18 @@ class ChangeEkf:
             w_post = 0.0  # a brake cannot turn the wheel backwards
         x = (v + k0 * e, w_post, z + k2 * e)
         lo, hi = self.theta_bounds
-        theta = min(max(self._theta + k3 * e, lo), hi)  # clamping is the anti-windup
+        theta = self._theta + k3 * e  # clamping is the anti-windup: min(max(., lo), hi)
+        if lo > theta:
+            theta = lo
+        if hi < theta:
+            theta = hi
         dt_meas = t - self._t_meas
         self._innovation = e
         self._t_meas = t
         self._observable = observable
         alpha = 1.0 - math.exp(-dt_meas / self.observability_tau_s)
         self._obs_level += alpha * ((1.0 if observable else 0.0) - self._obs_level)
-        if not (is_covariance4(P) and all(math.isfinite(q) for q in x) and math.isfinite(theta)):
+        if not (is_covariance4(P) and all_finite(x) and math.isfinite(theta)):
             self._diverged(y)
             return
         self._x, self._theta = x, theta
@@ -199,7 +207,7 @@ class ChangeEkf:
             self.max_substep_s,
         )  # fmt: skip
         self._t = t
-        if not (is_covariance4(P) and all(math.isfinite(q) for q in x)):
+        if not (is_covariance4(P) and all_finite(x)):
             self._diverged(self._x[1])
             return
         self._x, self._P, self._g1 = x, P, g1
@@ -211,14 +219,23 @@ class ChangeEkf:
         beta = 1.0 - math.exp(-dt_meas / self.noise_window_s)
         r = self._r + beta * (e * e - p_omega_prior - self._r)
         lo, hi = self.noise_ratio_bounds
-        self._r = min(max(r, lo * self.noise_variance), hi * self.noise_variance)
+        r_min, r_max = lo * self.noise_variance, hi * self.noise_variance
+        if r_min > r:  # min(max(r, r_min), r_max), without the builtin calls
+            r = r_min
+        if r_max < r:
+            r = r_max
+        self._r = r
 
     def _detect_change(self, nu: float) -> None:
         """Two-sided CUSUM on the normalised innovation; an alarm re-opens theta's variance."""
         k = self.cusum_drift
-        self._cusum_pos = max(0.0, self._cusum_pos + nu - k)
-        self._cusum_neg = max(0.0, self._cusum_neg - nu - k)
-        if max(self._cusum_pos, self._cusum_neg) <= self.cusum_threshold:
+        pos = self._cusum_pos + nu - k
+        neg = self._cusum_neg - nu - k
+        pos = pos if pos > 0.0 else 0.0  # max(0.0, .) without the builtin call (NaN -> 0)
+        neg = neg if neg > 0.0 else 0.0
+        self._cusum_pos, self._cusum_neg = pos, neg
+        threshold = self.cusum_threshold
+        if pos <= threshold and neg <= threshold:
             return
         self.changes_detected += 1
         logger.debug("%s: road change detected at t=%.3f s", self.name, self._t)

@@ -56,7 +56,13 @@ from typing import Any
 import numpy as np
 
 from roadest_can.errors import InvalidInputError
-from roadest_can.estimators.base import check_kind, finite, reset_values, snapshot_field, step_to
+from roadest_can.estimators.base import (
+    all_finite,
+    check_kind,
+    reset_values,
+    snapshot_field,
+    step_inputs,
+)
 from roadest_can.estimators.discretise import (
     Sym3,
     Sym4,
@@ -149,20 +155,18 @@ class PiEkf:
         self._obs_level = 0.0
 
     def predict(self, t_s: float, torque_nm: float) -> None:
-        t, dt = step_to("predict", t_s, self._t)
-        u = finite("predict: torque_nm", torque_nm)
-        self._u = u
+        t, dt, self._u = step_inputs("predict", t_s, self._t, "torque_nm", torque_nm)
         self._advance(t, dt)
 
     def update(self, t_s: float, omega_rad_s: float) -> None:
-        t, dt = step_to("update", t_s, self._t)
-        y = finite("update: omega_rad_s", omega_rad_s)
+        t, dt, y = step_inputs("update", t_s, self._t, "omega_rad_s", omega_rad_s)
         if dt > 0.0:
             self._advance(t, dt)
-        self._end_hold()
         if self._c is not None:
-            self._update_joint(t, y)
-            return
+            self._end_hold()
+            if self._c is not None:
+                self._update_joint(t, y)
+                return
         v, w, z = self._x
         p00, p01, p02, p11, p12, p22 = self._P
         s0, s1, s2 = self._W
@@ -187,13 +191,18 @@ class PiEkf:
         psi = s1  # d omega_prior / d theta
         gain = self._integral_gain(t)
         lo, hi = self.theta_bounds
-        theta = min(max(self._theta + gain * e, lo), hi)
+        theta = self._theta + gain * e  # min(max(., lo), hi), without the builtin calls
+        if lo > theta:
+            theta = lo
+        if hi < theta:
+            theta = hi
         var = (1.0 - gain * psi) ** 2 * self._theta_var + gain * gain * S
-        self._theta_var = min(var, (hi - lo) ** 2)
+        cap = (hi - lo) ** 2
+        self._theta_var = cap if cap < var else var
         # sensitivity of the posterior: the correction K e also depends on theta through e
         W = (s0 - k0 * psi, s1 - k1 * psi, s2 - k2 * psi)
         self._after_update(t, e)
-        if not (is_covariance(P) and all(math.isfinite(q) for q in x + W) and math.isfinite(theta)):
+        if not (is_covariance(P) and all_finite(x + W) and math.isfinite(theta)):
             self._diverged(y)
             return
         self._x, self._P, self._W, self._theta = x, P, W, theta
@@ -236,7 +245,7 @@ class PiEkf:
         lo, hi = self.theta_bounds
         theta = min(max(self._theta + k3 * e, lo), hi)
         self._after_update(t, e)
-        if not (is_covariance4(P) and all(math.isfinite(q) for q in x) and math.isfinite(theta)):
+        if not (is_covariance4(P) and all_finite(x) and math.isfinite(theta)):
             self._diverged(y)
             return
         self._x, self._theta = x, theta
@@ -272,14 +281,15 @@ class PiEkf:
         self._theta_var = p33
 
     def _advance(self, t: float, dt: float) -> None:
-        self._end_hold()
+        if self._c is not None:
+            self._end_hold()
         if self._c is not None:
             x, P4, g1 = propagate_augmented(
                 self._x, self._joint(), self._u, self._theta, dt, self.q_c, self.q_theta,
                 self.params, self.max_substep_s,
             )  # fmt: skip
             self._t = t
-            if not (is_covariance4(P4) and all(math.isfinite(q) for q in x)):
+            if not (is_covariance4(P4) and all_finite(x)):
                 self._diverged(self._x[1])
                 return
             self._x, self._G = x, (0.0, g1, 0.0)
@@ -290,10 +300,11 @@ class PiEkf:
             self.max_substep_s,
         )  # fmt: skip
         self._t = t
-        self._theta_var = min(
-            self._theta_var + self.q_theta * dt, (self.theta_bounds[1] - self.theta_bounds[0]) ** 2
-        )
-        if not (is_covariance(P) and all(math.isfinite(q) for q in x + W)):
+        lo, hi = self.theta_bounds
+        var = self._theta_var + self.q_theta * dt
+        cap = (hi - lo) ** 2
+        self._theta_var = cap if cap < var else var  # min(var, cap), without the builtin call
+        if not (is_covariance(P) and all_finite(x + W)):
             self._diverged(self._x[1])
             return
         self._x, self._P, self._W, self._G = x, P, W, G
