@@ -19,9 +19,9 @@ from roadest_can.protocol.codec import decode_frame
 from roadest_can.replay import replay
 
 #: theta ISE live over the 12 s paper scenario. Replay of the same traffic gives 0.022 and so did
-#: the last live run (`roadest-can demo`, load average 2.7); live adds the real-time jitter of
-#: three Python threads: with the PI-EKF and five other test processes competing for the 2 cores
-#: a run once measured 0.75, so the bound leaves room for a loaded CI machine.
+#: the last live run (`roadest-can demo`, load average 2.7). Live adds the real-time jitter of
+#: three Python threads; before the ECU simulated ahead of playing and the core stopped predicting
+#: past the newest sample, runs on a loaded machine reached 0.75. 0.3 leaves room for load.
 LIVE_ISE_BOUND = 0.3
 #: RMS difference of the theta trajectories, live vs replay of the recording (interpolated)
 LIVE_VS_REPLAY_RMS = 0.05
