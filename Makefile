@@ -14,13 +14,28 @@ CONTAINER_APT_PACKAGES := podman debootstrap
 
 all: test
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml setup.py
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[sim,test,bench]'
+	$(PY) -m pip install --quiet --upgrade pip 'setuptools>=77'
+	ROADEST_CAN_COMPILE=0 $(PY) -m pip install --quiet -e '.[sim,test,bench]'
 	touch $@
 
-venv: $(STAMP)
+# The hot path compiled with mypyc, in place (roadest_can/buildinfo.py lists the modules). Redone
+# whenever a source changes: an extension older than its .py would run instead of the edit.
+# ROADEST_CAN_COMPILE=0 make ... keeps everything interpreted (the extensions are removed).
+COMPILED := $(VENV)/.compiled
+SOURCES := $(shell find roadest_can -name '*.py') setup.py mypyc.ini
+$(COMPILED): $(STAMP) $(SOURCES)
+	@if [ "$${ROADEST_CAN_COMPILE:-auto}" = 0 ]; then \
+	  find roadest_can -name '*.so' -delete; rm -f roadest_can/_compiled_sources.json; \
+	else \
+	  echo "compiling the hot path with mypyc (about 30 s)"; \
+	  $(PY) setup.py --quiet build_ext --inplace > $(VENV)/compile.log 2>&1 \
+	    || { cat $(VENV)/compile.log; exit 1; }; \
+	fi
+	touch $@
+
+venv: $(STAMP) $(COMPILED)
 
 # Installs the Debian packages if a command is missing (root, or sudo when available).
 sysdeps:
@@ -53,7 +68,7 @@ test-vcan: deps
 	$(PY) -m pytest -q -m vcan
 
 lint: venv
-	$(VENV)/bin/ruff check roadest_can tests benchmarks
+	$(VENV)/bin/ruff check roadest_can tests benchmarks setup.py
 	$(VENV)/bin/mypy
 
 bench: venv
@@ -72,3 +87,4 @@ test-container: venv
 
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache build *.egg-info
+	find roadest_can -name '*.so' -delete; rm -f roadest_can/_compiled_sources.json

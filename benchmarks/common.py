@@ -13,6 +13,7 @@ from pathlib import Path
 
 import can
 
+from roadest_can.cli import version_text
 from roadest_can.ecu.traffic import generate
 from roadest_can.physics.params import VehicleParams, load_vehicle_params
 from roadest_can.physics.scenario import load_scenario
@@ -34,7 +35,7 @@ def machine_info() -> dict[str, object]:
     except OSError:
         pass
     versions = {}
-    for dist in ("python-can", "cantools", "numpy", "filterpy"):
+    for dist in ("python-can", "cantools", "numpy", "filterpy", "mypy"):
         try:
             versions[dist] = metadata.version(dist)
         except metadata.PackageNotFoundError:
@@ -46,6 +47,7 @@ def machine_info() -> dict[str, object]:
         "platform": platform.platform(),
         "load_average_1_5_15": list(os.getloadavg()),
         "versions": versions,
+        "roadest_can": version_text(),  # how many hot-path modules run compiled (mypyc)
     }
 
 

@@ -6,6 +6,9 @@
 * Side by side on one shorter log, in this process: ``roadest_can.replay.replay`` with the PI-EKF
   config and with the default config, against :mod:`benchmarks.pipeline`; and the two log readers
   alone (ours with the id filter, python-can's ``can.LogReader``).
+* Compiled against interpreted: the same command on the same log, once with the mypyc build and
+  once with its own sources run interpreted (:func:`roadest_can.buildinfo.interpreted_copy`):
+  the speed-up, and whether the outputs are byte-identical.
 * Several logs at once: :func:`roadest_can.replay.replay_many` on ``cores`` logs with one worker,
   then with one per core.
 """
@@ -13,6 +16,7 @@
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
 import time
@@ -25,10 +29,11 @@ import yaml
 from benchmarks.common import OUT_DIR, ROOT, ratio
 from benchmarks.loggen import write_log
 from benchmarks.pipeline import run_pipeline
+from roadest_can.buildinfo import compiled_modules, interpreted_copy
 from roadest_can.canlog import iter_log
 from roadest_can.gateway.config import GatewayConfig, load_gateway_config
 from roadest_can.replay import replay, replay_many
-from roadest_can.resources import config_path
+from roadest_can.resources import config_path, data_root
 
 INPUT_IDS = {0x100, 0x101}
 
@@ -43,13 +48,18 @@ def pi_ekf_config() -> GatewayConfig:
     return load_gateway_config(path)
 
 
-def cli_replay(in_path: Path, out_path: Path) -> dict[str, float]:
-    """``roadest-can replay IN --out OUT`` in a child process: wall time and peak RSS."""
+def cli_replay(in_path: Path, out_path: Path, interpreted: Path | None = None) -> dict[str, float]:
+    """``roadest-can replay IN --out OUT`` in a child process: wall time and peak RSS. With
+    ``interpreted`` (a :func:`roadest_can.buildinfo.interpreted_copy`), the sources run
+    interpreted: the reference path of the compiled build."""
+    env = None
+    if interpreted is not None:
+        env = dict(os.environ, PYTHONPATH=str(interpreted), ROADEST_CAN_DATA=str(data_root()))
     started = time.perf_counter()
     proc = subprocess.Popen(
         [sys.executable, "-m", "roadest_can", "replay", str(in_path), "--out", str(out_path),
          "--quiet"],
-        cwd=ROOT,
+        cwd=interpreted or ROOT, env=env,
     )  # fmt: skip
     _, status, usage = os.wait4(proc.pid, 0)
     wall = time.perf_counter() - started
@@ -94,6 +104,22 @@ def run(quick: bool) -> dict[str, Any]:
     # -- side by side on one log, in this process
     slice_log = OUT_DIR / "slice.log"
     slice_info = write_log(slice_log, slice_s)
+
+    # -- the compiled build against its own sources run interpreted (the reference path)
+    pure_root = OUT_DIR / "interpreted"
+    shutil.rmtree(pure_root, ignore_errors=True)
+    interpreted_copy(pure_root)
+    compiled_run = cli_replay(slice_log, OUT_DIR / "slice_compiled.log")
+    pure_run = cli_replay(slice_log, OUT_DIR / "slice_interpreted.log", interpreted=pure_root)
+    results["compiled_vs_interpreted"] = {
+        "log_s": slice_info["duration_s"], "frames": slice_info["frames"],
+        "compiled_modules": sum(compiled_modules().values()),
+        "of_modules": len(compiled_modules()),
+        "compiled_wall_s": compiled_run["wall_s"], "interpreted_wall_s": pure_run["wall_s"],
+        "speedup": ratio(pure_run["wall_s"], compiled_run["wall_s"]),
+        "outputs_identical": (OUT_DIR / "slice_compiled.log").read_bytes()
+        == (OUT_DIR / "slice_interpreted.log").read_bytes(),
+    }  # fmt: skip
     pi_config = pi_ekf_config()
     default_config = load_gateway_config()
     ours_pi, report_pi = _timed(replay, slice_log, OUT_DIR / "slice_pi.log", pi_config)

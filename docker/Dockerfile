@@ -4,6 +4,25 @@
 #   --build-arg PIP_CERT=/run/build-ca/ca.crt -v /etc/ssl/certs/ca-certificates.crt:/run/build-ca/ca.crt:ro
 # Runs `roadest-can gateway` as an unprivileged user; the CAN interface comes from the host
 # (network_mode: host, see docker/compose.yaml).
+# Stage 1 builds the wheel, with the hot path compiled by mypyc (needs gcc and the Python
+# headers); stage 2 installs it without any compiler.
+FROM debian:bookworm-slim AS build
+
+ARG PIP_CERT=
+ARG PIP_INDEX_URL=
+
+RUN apt-get update \
+ && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends \
+      python3 python3-venv python3-dev gcc libc6-dev ca-certificates \
+ && apt-get clean && rm -rf /var/lib/apt/lists/*
+
+COPY pyproject.toml setup.py mypyc.ini README.md /src/
+COPY roadest_can /src/roadest_can
+RUN python3 -m venv /opt/build \
+ && ROADEST_CAN_COMPILE=1 /opt/build/bin/pip wheel --no-cache-dir --no-deps \
+      ${PIP_CERT:+--cert "$PIP_CERT"} ${PIP_INDEX_URL:+--index-url "$PIP_INDEX_URL"} \
+      --wheel-dir /wheels /src
+
 FROM debian:bookworm-slim
 
 ARG PIP_CERT=
@@ -15,14 +34,13 @@ RUN apt-get update \
       python3 python3-venv ca-certificates \
  && apt-get clean && rm -rf /var/lib/apt/lists/*
 
-# The runtime only (no extras): python-can, cantools, numpy, pyyaml.
-COPY pyproject.toml README.md /src/
-COPY roadest_can /src/roadest_can
+# The runtime only (no extras): python-can, cantools, numpy, pyyaml, crccheck.
+COPY --from=build /wheels /wheels
 RUN python3 -m venv /opt/roadest-can \
  && /opt/roadest-can/bin/pip install --no-cache-dir \
-      ${PIP_CERT:+--cert "$PIP_CERT"} ${PIP_INDEX_URL:+--index-url "$PIP_INDEX_URL"} /src \
+      ${PIP_CERT:+--cert "$PIP_CERT"} ${PIP_INDEX_URL:+--index-url "$PIP_INDEX_URL"} /wheels/*.whl \
  && /opt/roadest-can/bin/pip uninstall -y -q pip setuptools \
- && rm -rf /src
+ && rm -rf /wheels
 
 # The data files (DBC, vehicle parameters, scenarios) where roadest_can.resources looks for them.
 COPY dbc /usr/share/roadest-can/dbc

@@ -14,10 +14,16 @@ import logging
 import pkgutil
 import sys
 
-from roadest_can import __version__, commands
+from roadest_can import __version__, buildinfo, commands
 from roadest_can.errors import RoadestError
 
 log = logging.getLogger(__name__)
+
+
+def version_text() -> str:
+    """``roadest-can 0.1.0 (compiled hot path: 14 of 14 modules)``: how this install was built."""
+    flags = buildinfo.compiled_modules().values()
+    return f"roadest-can {__version__} (compiled hot path: {sum(flags)} of {len(flags)} modules)"
 
 
 def build_parser(only: str | None = None) -> argparse.ArgumentParser:
@@ -30,7 +36,7 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="roadest-can", description="Tire/road friction estimation on a CAN bus."
     )
-    parser.add_argument("--version", action="version", version=f"roadest-can {__version__}")
+    parser.add_argument("--version", action="version", version=version_text())
     parser.add_argument(
         "-v", "--verbose", action="count", default=0, help="more log output (-vv for debug)"
     )

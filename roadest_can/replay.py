@@ -18,12 +18,13 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TextIO
+from typing import Any, TextIO
 
 from roadest_can.canlog import CandumpWriter, iter_log
 from roadest_can.gateway.assembly import build_core
 from roadest_can.gateway.config import GatewayConfig
 from roadest_can.gateway.core import Estimate
+from roadest_can.pickling import reduce_dataclass
 
 log = logging.getLogger(__name__)
 
@@ -60,6 +61,9 @@ class ReplayReport:
             f"{self.frames_in / self.wall_s if self.wall_s else 0:.0f} frames/s); "
             f"accepted {self.accepted}, ignored {self.ignored}, rejected: {rejected}; {final}"
         )
+
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        return reduce_dataclass(self)  # compiled: pickle through __init__
 
 
 def replay(

@@ -164,9 +164,9 @@ class PiEkf:
             self._advance(t, dt)
         if self._c is not None:
             self._end_hold()
-            if self._c is not None:
-                self._update_joint(t, y)
-                return
+        if self._c is not None:  # not nested: _end_hold may have cleared it
+            self._update_joint(t, y)
+            return
         v, w, z = self._x
         p00, p01, p02, p11, p12, p22 = self._P
         s0, s1, s2 = self._W
@@ -387,8 +387,10 @@ class PiEkf:
         }
         if not np.allclose(P, P.T, rtol=1e-9, atol=1e-15):
             raise InvalidInputError("snapshot: 'P' is not symmetric")
-        sym: Sym3 = (P[0, 0], P[0, 1], P[0, 2], P[1, 1], P[1, 2], P[2, 2])
-        sym = tuple(float(q) for q in sym)  # type: ignore[assignment]
+        sym: Sym3 = (
+            float(P[0, 0]), float(P[0, 1]), float(P[0, 2]),
+            float(P[1, 1]), float(P[1, 2]), float(P[2, 2]),
+        )
         if not is_covariance(sym):
             raise InvalidInputError("snapshot: 'P' is not positive definite")
         lo, hi = self.theta_bounds

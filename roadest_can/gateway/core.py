@@ -31,6 +31,7 @@ from roadest_can.estimators.base import Estimator
 from roadest_can.gateway.config import OutputConfig
 from roadest_can.physics import lugre
 from roadest_can.physics.params import VehicleParams
+from roadest_can.pickling import reduce_dataclass
 from roadest_can.protocol.codec import Encoder
 from roadest_can.protocol.gate import InputGate, InputSample
 from roadest_can.protocol.ratelimit import RateLimitedLog
@@ -56,6 +57,9 @@ class Estimate:
     slip: float
     innovation: float
     status: Status
+
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        return reduce_dataclass(self)  # compiled: pickle through __init__
 
 
 class GatewayCore:
@@ -106,7 +110,7 @@ class GatewayCore:
     def on_frame(self, frame: can.Message | Frame) -> None:
         """Gate one received frame: a ``can.Message``, or replay's cheaper ``canlog.Frame``,
         which carries the same attributes."""
-        sample = self.gate.process(frame)  # type: ignore[arg-type]  # duck-typed Frame
+        sample = self.gate.process(frame)
         if sample is not None:
             self._pending.append(sample)
 

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from roadest_can.pickling import reduce_dataclass
 from roadest_can.protocol.counter import CounterConfig
 from roadest_can.protocol.freshness import FreshnessConfig
 from roadest_can.protocol.gate import GateConfig, InputGate
@@ -29,6 +30,9 @@ class InputsConfig:
     counter: CounterConfig = field(default_factory=CounterConfig)
     data_ids: dict[str, int] = field(default_factory=dict)
     log_interval_s: float = 1.0
+
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        return reduce_dataclass(self)  # compiled: pickle through __init__
 
 
 def build_gate(mapping: dict[str, Any], source: str) -> InputGate:

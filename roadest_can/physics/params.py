@@ -11,6 +11,7 @@ from typing import Any
 import yaml
 
 from roadest_can.errors import ConfigError
+from roadest_can.pickling import reduce_dataclass
 from roadest_can.resources import config_path
 
 
@@ -71,6 +72,9 @@ class VehicleParams:
             return cls(**mapping)
         except ConfigError as exc:
             raise ConfigError(source, exc.item, exc.problem) from None
+
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        return reduce_dataclass(self)  # compiled: pickle through __init__
 
 
 def load_vehicle_params(path: str | Path | None = None) -> VehicleParams:

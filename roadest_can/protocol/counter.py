@@ -21,6 +21,9 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass
+from typing import Any
+
+from roadest_can.pickling import reduce_dataclass
 
 
 class CounterVerdict(enum.Enum):
@@ -55,6 +58,9 @@ class CounterConfig:
             raise ValueError(f"max_delta must be in 1..{self.modulus - 1}, got {self.max_delta}")
         if self.sync_frames < 0:
             raise ValueError(f"sync_frames must be >= 0, got {self.sync_frames}")
+
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        return reduce_dataclass(self)  # compiled: pickle through __init__
 
 
 class CounterSupervisor:

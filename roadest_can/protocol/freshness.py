@@ -14,6 +14,9 @@ import enum
 import math
 from collections import deque
 from dataclasses import dataclass
+from typing import Any
+
+from roadest_can.pickling import reduce_dataclass
 
 #: observations between two updates of the learned period
 _UPDATE_EVERY = 5
@@ -51,6 +54,9 @@ class FreshnessConfig:
         if self.window < 1 or not 1 <= self.min_intervals <= self.window:
             raise ValueError("need window >= 1 and 1 <= min_intervals <= window")
 
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        return reduce_dataclass(self)  # compiled: pickle through __init__
+
 
 @dataclass(frozen=True)
 class InputValidity:
@@ -65,6 +71,9 @@ class InputValidity:
     @property
     def fresh(self) -> bool:
         return self.state is InputState.FRESH
+
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        return reduce_dataclass(self)  # compiled: pickle through __init__
 
 
 class Freshness:

@@ -17,12 +17,12 @@ import math
 import os
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, NamedTuple
+from typing import Any, NamedTuple, Protocol
 
-import can
 from cantools.database.can.message import Message
 
 from roadest_can.errors import ConfigError
+from roadest_can.pickling import reduce_dataclass
 from roadest_can.protocol.checksum import ChecksumFn, make_checksum
 from roadest_can.protocol.counter import CounterConfig, CounterSupervisor, CounterVerdict
 from roadest_can.protocol.dbc import roadest_db
@@ -42,6 +42,27 @@ from roadest_can.protocol.status import Status
 log = logging.getLogger(__name__)
 
 KINDS = ("omega", "torque")
+
+
+class ReceivedFrame(Protocol):
+    """What the gate reads of a frame: a ``can.Message`` or replay's ``canlog.Frame``."""
+
+    @property
+    def timestamp(self) -> float: ...
+    @property
+    def arbitration_id(self) -> int: ...
+    @property
+    def data(self) -> bytes | bytearray: ...
+    @property
+    def dlc(self) -> int: ...
+    @property
+    def is_extended_id(self) -> bool: ...
+    @property
+    def is_fd(self) -> bool: ...
+    @property
+    def is_remote_frame(self) -> bool: ...
+    @property
+    def is_error_frame(self) -> bool: ...
 
 
 class RejectReason(enum.Enum):
@@ -117,6 +138,9 @@ class Validity:
             return Status.DEGRADED
         return Status.OK
 
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        return reduce_dataclass(self)  # compiled: pickle through __init__
+
 
 @dataclass(frozen=True)
 class GateConfig:
@@ -128,6 +152,9 @@ class GateConfig:
     data_ids: dict[str, int] = field(default_factory=dict)
     #: s between two log records of the same reject reason
     log_interval_s: float = 1.0
+
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        return reduce_dataclass(self)  # compiled: pickle through __init__
 
 
 class _Input:
@@ -364,7 +391,7 @@ class InputGate:
         return sum(self.rejections.values())
 
     # ----------------------------------------------------------------- hot path
-    def _reject(self, reason: RejectReason, msg: can.Message, detail: object = "") -> None:
+    def _reject(self, reason: RejectReason, msg: ReceivedFrame, detail: object = "") -> None:
         """Count and log (rate-limited) a rejection; callers return ``None`` after it."""
         self.rejections[reason] += 1
         self._log.warning(
@@ -377,7 +404,7 @@ class InputGate:
             detail,
         )
 
-    def process(self, msg: can.Message) -> InputSample | None:
+    def process(self, msg: ReceivedFrame) -> InputSample | None:
         """Gate one received frame; ``msg.timestamp`` (s) is its time."""
         if msg.is_error_frame:
             self._reject(RejectReason.ERROR_FRAME, msg)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import io
 import json
+import os
 import random
 import subprocess
 import sys
@@ -17,6 +18,7 @@ sys.path.insert(0, str(ROOT))
 
 from benchmarks import estimator_step  # noqa: E402
 from benchmarks.common import paper_inputs  # noqa: E402
+from roadest_can.buildinfo import COMPILED_MODULES  # noqa: E402
 from roadest_can.canlog import iter_candump, parse_line  # noqa: E402
 from roadest_can.protocol.dbc import roadest_db  # noqa: E402
 from roadest_can.protocol.e2e import protect  # noqa: E402
@@ -43,6 +45,10 @@ def test_quick_benchmark_runs_and_checks_agree(tmp_path: Path) -> None:
     replay = sections["replay"]
     assert replay["long_log"]["frames"] > replay["side_by_side"]["frames"] > 0
     assert replay["worker_pool"]["outputs_equal_single_replay"]
+    assert replay["compiled_vs_interpreted"]["outputs_identical"]
+    assert replay["compiled_vs_interpreted"]["compiled_modules"] == (
+        0 if os.environ.get("ROADEST_CAN_COMPILE") == "0" else len(COMPILED_MODULES)
+    )
     main = sections["live"]["main"]
     assert main["inputs_accepted"] > 0 and "lateness_us" in main and "latency_ms" in main
 

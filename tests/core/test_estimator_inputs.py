@@ -41,15 +41,18 @@ def test_is_an_estimator(kind):
         ("update", (0.1, math.nan), "finite"),
         ("update", (-math.inf, 100.0), "finite"),
         ("update", (0.0, 100.0), "before"),
-        ("update", (0.1, "fast"), "number"),
+        # not a number: the estimator's own error, or, compiled (mypyc), the TypeError of the
+        # float parameter, raised before the method runs
+        ("update", (0.1, "fast"), "number|float object expected"),
     ],
 )
 def test_bad_numbers_raise_and_change_nothing(kind, call):
     est = _make(kind)
     before = json.dumps(est.snapshot())
     method, args, words = call
-    with pytest.raises(InvalidInputError, match=words):
+    with pytest.raises((InvalidInputError, TypeError), match=words) as raised:
         getattr(est, method)(*args)
+    assert raised.type is InvalidInputError or "float object expected" in str(raised.value)
     assert json.dumps(est.snapshot()) == before
 
 

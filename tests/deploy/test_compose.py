@@ -53,7 +53,8 @@ def test_dockerfile_copies_only_what_the_dockerignore_lets_through():
     dockerfile = (DOCKER / "Dockerfile").read_text()
     copied = set()
     for match in re.finditer(r"^COPY (.+) \S+$", dockerfile, re.MULTILINE):
-        copied.update(match.group(1).split())
+        if not match.group(1).startswith("--from="):  # from an earlier stage, not the context
+            copied.update(match.group(1).split())
     assert copied <= allowed
     assert all((REPO / path).exists() for path in copied)
     assert ".venv" not in allowed and "vm-cache" not in allowed

@@ -26,6 +26,7 @@ from typing import IO
 import pytest
 
 from roadest_can import __version__
+from roadest_can.buildinfo import COMPILED_MODULES
 from roadest_can.systemd.status_file import ServiceState, ServiceStatus, write_status
 
 pytestmark = pytest.mark.podman
@@ -206,7 +207,10 @@ def test_image_has_only_the_lean_runtime(rootfs):
 
 
 def test_version_and_data_files(rootfs):
-    assert rootfs.run("roadest-can", "--version").stdout.strip() == f"roadest-can {__version__}"
+    version = rootfs.run("roadest-can", "--version").stdout.strip()
+    n = len(COMPILED_MODULES)
+    # the image's wheel is built with its hot path compiled (Dockerfile: ROADEST_CAN_COMPILE=1)
+    assert version == f"roadest-can {__version__} (compiled hot path: {n} of {n} modules)"
     code = "from roadest_can import resources; print(resources.dbc_path())"
     dbc = rootfs.run("python3", "-c", code).stdout.strip()
     assert dbc == "/usr/share/roadest-can/dbc/roadest.dbc"

@@ -1,0 +1,72 @@
+"""Build: the metadata is in pyproject.toml; this file only adds the mypyc-compiled hot path.
+
+``ROADEST_CAN_COMPILE`` = ``auto`` (default: compile when a C compiler and the Python headers are
+present, else build pure Python with a warning), ``1`` (compile or fail), ``0`` (pure Python).
+The list of compiled modules is ``roadest_can/buildinfo.py``; mypyc reads ``mypyc.ini``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+import sys
+import sysconfig
+import warnings
+from pathlib import Path
+
+from setuptools import setup
+
+HERE = Path(__file__).resolve().parent
+
+
+def _compiled_modules() -> tuple[str, ...]:
+    namespace: dict[str, object] = {}
+    source = (HERE / "roadest_can" / "buildinfo.py").read_text()
+    exec(compile(source, "roadest_can/buildinfo.py", "exec"), namespace)  # noqa: S102 - own file
+    modules = namespace["COMPILED_MODULES"]
+    assert isinstance(modules, tuple)
+    return modules
+
+
+def _can_compile() -> tuple[bool, str]:
+    compiler = (sysconfig.get_config_var("CC") or "cc").split()[0]
+    if shutil.which(compiler) is None:
+        return False, f"no C compiler ({compiler})"
+    if not (Path(sysconfig.get_paths()["include"]) / "Python.h").exists():
+        return False, "no Python.h (install the python3-dev package)"
+    return True, ""
+
+
+def _ext_modules() -> list:
+    mode = os.environ.get("ROADEST_CAN_COMPILE", "auto").strip().lower()
+    if mode not in {"auto", "1", "0"}:
+        sys.exit(f"ROADEST_CAN_COMPILE must be auto, 1 or 0, not {mode!r}")
+    if mode == "0":
+        return []
+    ok, why = _can_compile()
+    if not ok:
+        if mode == "1":
+            sys.exit(f"ROADEST_CAN_COMPILE=1 but {why}")
+        warnings.warn(f"roadest-can: building pure Python ({why}); replay runs about 2.5x slower",
+                      stacklevel=1)
+        return []
+    from mypyc.build import mypycify
+
+    modules = _compiled_modules()
+    paths = [str(Path(*name.split(".")).with_suffix(".py")) for name in modules]
+    # what was compiled, for roadest_can.buildinfo.stale_extensions
+    digests = {
+        name: hashlib.sha256((HERE / path).read_bytes()).hexdigest()
+        for name, path in zip(modules, paths, strict=True)
+    }
+    (HERE / "roadest_can" / "_compiled_sources.json").write_text(json.dumps(digests, indent=1))
+    return mypycify(
+        ["--config-file", "mypyc.ini", "--no-site-packages", *paths],
+        opt_level="3",
+        group_name="roadest_can._native",  # the shared library, inside the package
+    )
+
+
+setup(ext_modules=_ext_modules())

@@ -1,0 +1,115 @@
+"""The mypyc-compiled hot path is what the build asked for, is current, and gives byte-identical
+output to the same sources run interpreted (roadest_can/buildinfo.py)."""
+
+from __future__ import annotations
+
+import os
+import pickle
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+from roadest_can import buildinfo
+from roadest_can.canlog import iter_log
+from roadest_can.gateway.config import load_gateway_config
+from roadest_can.gateway.core import Estimate, Status
+from roadest_can.gateway.inputs import InputsConfig
+from roadest_can.physics.params import VehicleParams
+from roadest_can.protocol.counter import CounterConfig
+from roadest_can.protocol.freshness import FreshnessConfig
+from roadest_can.replay import ReplayReport, replay
+from roadest_can.resources import config_path, data_root
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def _expected_compiled() -> int:
+    return len(buildinfo.COMPILED_MODULES) if os.environ.get("ROADEST_CAN_COMPILE") != "0" else 0
+
+
+def test_the_build_is_what_was_asked_for() -> None:
+    """``make`` compiles unless ROADEST_CAN_COMPILE=0 (then every module runs interpreted)."""
+    compiled = buildinfo.compiled_modules()
+    want = os.environ.get("ROADEST_CAN_COMPILE", "auto") != "0"
+    wrong = [name for name, flag in compiled.items() if flag is not want]
+    assert not wrong, f"{'not ' if want else ''}compiled: {wrong} (run make, or make clean)"
+
+
+def test_no_extension_is_older_than_its_source() -> None:
+    assert buildinfo.stale_extensions() == [], "sources edited after the build: run make"
+
+
+def _config(tmp_path: Path, kind: str) -> Path:
+    mapping = yaml.safe_load(config_path("gateway.yaml").read_text())
+    mapping["estimator"]["kind"] = kind
+    mapping["vehicle"] = str(config_path("vehicle.yaml"))
+    path = tmp_path / f"gateway-{kind}.yaml"
+    path.write_text(yaml.safe_dump(mapping))
+    return path
+
+
+@pytest.fixture(scope="module")
+def paper_log(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The virtual ECU's paper run with a few bad frames, written by the ECU command."""
+    path = tmp_path_factory.mktemp("compiled") / "paper.log"
+    subprocess.run(
+        [sys.executable, "-m", "roadest_can", "ecu", "--scenario", "paper", "--log", str(path),
+         "--seed", "7"],
+        cwd=REPO, check=True, timeout=120,
+    )  # fmt: skip
+    lines = path.read_text().splitlines()
+    lines[500] = lines[500][:-2] + ("00" if not lines[500].endswith("00") else "11")  # bad CRC
+    del lines[900]  # a lost frame: the counter jumps
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+@pytest.mark.parametrize("kind", ["change_ekf", "pi_ekf"])
+def test_compiled_replay_equals_the_interpreted_sources(
+    kind: str, paper_log: Path, tmp_path: Path
+) -> None:
+    config = _config(tmp_path, kind)
+    reference = buildinfo.interpreted_copy(tmp_path / "pure")
+    outputs = {}
+    for label, env_path in (("compiled", None), ("interpreted", reference)):
+        out, csv = tmp_path / f"{label}.log", tmp_path / f"{label}.csv"
+        env = dict(os.environ, ROADEST_CAN_DATA=str(data_root()))
+        if env_path is not None:
+            env["PYTHONPATH"] = str(env_path)
+        cwd = env_path or REPO
+        probe = "from roadest_can.buildinfo import *; print(sum(compiled_modules().values()))"
+        counted = subprocess.run([sys.executable, "-c", probe], cwd=cwd, env=env, check=True,
+                                 capture_output=True, text=True).stdout  # fmt: skip
+        assert int(counted) == (0 if env_path is not None else _expected_compiled())
+        subprocess.run(
+            [sys.executable, "-m", "roadest_can", "replay", str(paper_log), "--out", str(out),
+             "--csv", str(csv), "--config", str(config), "--quiet"],
+            cwd=cwd, env=env, check=True, timeout=300,
+        )  # fmt: skip
+        outputs[label] = (out.read_bytes(), csv.read_bytes())
+    assert outputs["compiled"][0] == outputs["interpreted"][0]
+    assert outputs["compiled"][1] == outputs["interpreted"][1]  # every estimate, full precision
+    assert len(outputs["compiled"][1].splitlines()) > 300
+
+
+def test_compiled_dataclasses_cross_process_boundaries(paper_log: Path, tmp_path: Path) -> None:
+    """Frozen dataclasses of compiled modules pickle through their constructor (pickling.py)."""
+    config = load_gateway_config(_config(tmp_path, "change_ekf"))
+    report = replay(paper_log, tmp_path / "out.log", config)
+    assert isinstance(report, ReplayReport) and isinstance(report.final, Estimate)
+    assert report.final.status in set(Status)
+    values = [
+        report,
+        report.final,
+        VehicleParams(mu_s=0.85),
+        InputsConfig(),
+        CounterConfig(),
+        FreshnessConfig(),
+        config,
+    ]
+    for value in values:
+        assert pickle.loads(pickle.dumps(value)) == value, type(value).__name__
+    assert sum(1 for _ in iter_log(paper_log)) > 7000
