@@ -112,8 +112,8 @@ def run_once(duration_s: float, foreign_hz: float, listen: bool, tag: str) -> di
     deadline = time.monotonic() + 5.0
     while (daemon.link is None or not daemon.link.wait_open(0.01)) and time.monotonic() < deadline:
         time.sleep(0.01)
-    assert daemon.link is not None and daemon.link._thread is not None
-    rx = daemon.link._thread
+    assert daemon.link is not None and daemon.link.rx_thread is not None
+    rx = daemon.link.rx_thread
     sender = _Sender(channel, duration_s, foreign_hz)
     cpu0 = _thread_cpu_s(loop) + _thread_cpu_s(rx)
     wall0 = time.monotonic()

@@ -28,6 +28,9 @@ COMPILED_MODULES: tuple[str, ...] = (
     "roadest_can.estimators.discretise",
     "roadest_can.estimators.pi_ekf",
     "roadest_can.estimators.change_ekf",
+    "roadest_can.estimators.passivity",
+    "roadest_can.protocol.checksum",
+    "roadest_can.protocol.ratelimit",
     "roadest_can.protocol.counter",
     "roadest_can.protocol.freshness",
     "roadest_can.protocol.e2e",
@@ -35,6 +38,8 @@ COMPILED_MODULES: tuple[str, ...] = (
     "roadest_can.protocol.codec",
     "roadest_can.gateway.inputs",
     "roadest_can.gateway.core",
+    "roadest_can.gateway.scheduler",
+    "roadest_can.gateway.buslink",
 )
 
 #: written by setup.py next to this module when it compiles: {module: sha256 of its source}

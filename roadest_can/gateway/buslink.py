@@ -12,7 +12,7 @@ import logging
 import threading
 import time
 from collections import deque
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -38,9 +38,17 @@ class BusCounters:
 class BusLink:
     """``can.Bus`` built from config, read by a thread into a bounded queue."""
 
-    def __init__(self, config: BusConfig, can_filters: Sequence[dict[str, Any]] | None) -> None:
+    def __init__(
+        self,
+        config: BusConfig,
+        can_filters: Sequence[dict[str, Any]] | None,
+        open_bus: Callable[[], can.BusABC] | None = None,
+    ) -> None:
+        """``open_bus`` replaces :meth:`open_bus` (the ``can.Bus`` of ``config``), e.g. with a
+        wrapper that fails on demand in tests."""
         self.config = config
         self.can_filters = list(can_filters) if can_filters is not None else None
+        self._open_bus = open_bus or self.open_bus
         self.counters = BusCounters()
         self._queue: deque[can.Message] = deque()
         self._lock = threading.Lock()
@@ -48,13 +56,13 @@ class BusLink:
         self._bus: can.BusABC | None = None
         self._opened = threading.Event()
         self._healthy = False
-        self._thread: threading.Thread | None = None
+        self.rx_thread: threading.Thread | None = None  #: the receive thread, once started
         self._warn = RateLimitedLog(log, 5.0)
 
     # -- lifecycle -------------------------------------------------------------------------------
     def start(self) -> None:
-        self._thread = threading.Thread(target=self._run, name="can-rx", daemon=True)
-        self._thread.start()
+        self.rx_thread = threading.Thread(target=self._run, name="can-rx", daemon=True)
+        self.rx_thread.start()
 
     def wait_open(self, timeout_s: float) -> bool:
         """True once the bus has been opened at least once."""
@@ -62,8 +70,8 @@ class BusLink:
 
     def stop(self, timeout_s: float = 2.0) -> None:
         self._stop.set()
-        if self._thread is not None:
-            self._thread.join(timeout_s)
+        if self.rx_thread is not None:
+            self.rx_thread.join(timeout_s)
         self._close()
 
     @property
@@ -98,7 +106,8 @@ class BusLink:
         return True
 
     # -- thread ----------------------------------------------------------------------------------
-    def _open(self) -> can.BusABC:
+    def open_bus(self) -> can.BusABC:
+        """The ``can.Bus`` of the config, with the gate's filters."""
         kwargs: dict[str, Any] = {
             "interface": self.config.interface,
             "channel": self.config.channel,
@@ -126,7 +135,7 @@ class BusLink:
         while not self._stop.is_set():
             if self._bus is None:
                 try:
-                    self._bus = self._open()
+                    self._bus = self._open_bus()
                 except (can.CanError, OSError, ValueError) as exc:
                     self.counters.open_failures += 1
                     self._warn.warning(
@@ -164,5 +173,5 @@ class BusLink:
             with self._lock:
                 if len(self._queue) >= capacity:
                     self.counters.overflow += 1
-                    continue
-                self._queue.append(msg)
+                else:
+                    self._queue.append(msg)

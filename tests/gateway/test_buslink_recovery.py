@@ -49,14 +49,13 @@ def wait_for(condition, timeout_s: float = 5.0) -> bool:
 
 
 @pytest.fixture
-def link(monkeypatch):
+def link():
     FlakyBus.down = False
     config = dataclasses.replace(
         BusConfig(), interface="virtual", channel="flaky", reconnect_initial_s=0.02,
         reconnect_max_s=0.1,
     )  # fmt: skip
-    link = BusLink(config, None)
-    monkeypatch.setattr(link, "_open", lambda: FlakyBus(config.channel))
+    link = BusLink(config, None, open_bus=lambda: FlakyBus(config.channel))
     link.start()
     assert link.wait_open(5.0)
     yield link
@@ -89,7 +88,7 @@ def test_link_survives_the_bus_going_down_and_recovers(link):
         peer.shutdown()
 
 
-def test_receive_queue_is_bounded_and_counts_overflow(monkeypatch):
+def test_receive_queue_is_bounded_and_counts_overflow():
     config = dataclasses.replace(BusConfig(), interface="virtual", channel="bounded",
                                  receive_queue=16)  # fmt: skip
     link = BusLink(config, None)
