@@ -21,10 +21,12 @@ from pathlib import Path
 
 #: modules compiled by mypyc (dotted names; setup.py turns them into paths)
 COMPILED_MODULES: tuple[str, ...] = (
+    "roadest_can.frame",
     "roadest_can.canlog",
     "roadest_can.replay",
     "roadest_can.physics.params",
     "roadest_can.physics.lugre",
+    "roadest_can.estimators.base",
     "roadest_can.estimators.discretise",
     "roadest_can.estimators.pi_ekf",
     "roadest_can.estimators.change_ekf",

@@ -4,7 +4,7 @@
 ``(...) vcan0 100##1AABB`` (CAN FD, one hex flags nibble after ``##``), ``(...) vcan0 100#R``
 (remote) and ``(...) vcan0 20000080#...`` (error frame: 8 hex digits with CAN_ERR_FLAG).
 python-can's :class:`can.io.CanutilsLogReader` reads the same format into :class:`can.Message`
-objects; this reader yields :class:`Frame` tuples that carry the same attribute names (so the
+objects; this reader yields :class:`Frame` objects that carry the same attribute names (so the
 protocol gate accepts either) at a fraction of the cost, and can skip uninteresting ids before
 parsing their payload. Other formats (``.asc``, ``.blf``, ``.trc`` ...) go through
 :class:`can.LogReader`.
@@ -14,50 +14,17 @@ from __future__ import annotations
 
 from collections.abc import Collection, Iterator
 from pathlib import Path
-from typing import NamedTuple, TextIO
+from typing import TextIO
 
 import can
 
 from roadest_can.errors import ConfigError
+from roadest_can.frame import Frame
 
 CAN_ERR_FLAG = 0x20000000
 CAN_ERR_BUSERROR = 0x00000080
 CANFD_BRS = 0x01
 CANFD_ESI = 0x02
-
-
-class Frame(NamedTuple):
-    """A CAN frame with :class:`can.Message`'s attribute names (a cheap stand-in for it)."""
-
-    timestamp: float
-    arbitration_id: int
-    data: bytes
-    is_extended_id: bool = False
-    is_fd: bool = False
-    is_remote_frame: bool = False
-    is_error_frame: bool = False
-    channel: str | None = None
-    bitrate_switch: bool = False
-    error_state_indicator: bool = False
-
-    @property
-    def dlc(self) -> int:
-        return len(self.data)
-
-    @classmethod
-    def from_message(cls, msg: can.Message) -> Frame:
-        return cls(
-            msg.timestamp,
-            msg.arbitration_id,
-            bytes(msg.data),
-            msg.is_extended_id,
-            msg.is_fd,
-            msg.is_remote_frame,
-            msg.is_error_frame,
-            None if msg.channel is None else str(msg.channel),
-            msg.bitrate_switch,
-            msg.error_state_indicator,
-        )
 
 
 class LogLineError(ValueError):
@@ -112,7 +79,6 @@ def iter_candump(file: TextIO, ids: Collection[int] | None = None) -> Iterator[F
     through :func:`parse_line`, which gives the same frame or the error.
     """
     wanted = None if ids is None else {f"{i:03X}" for i in ids if i <= 0x7FF}
-    make = Frame._make
     fromhex = bytes.fromhex
     for number, line in enumerate(file, 1):
         parts = line.split()
@@ -124,10 +90,10 @@ def iter_candump(file: TextIO, ids: Collection[int] | None = None) -> Iterator[F
                     continue
                 if stamp[:1] == "(" and stamp[-1:] == ")":
                     try:
-                        yield make((
+                        yield Frame(
                             float(stamp[1:-1]), int(id_text, 16), fromhex(body[4:]),
                             False, False, False, False, channel, False, False,
-                        ))  # fmt: skip
+                        )  # fmt: skip
                         continue
                     except ValueError:
                         pass  # parse_line below names the problem

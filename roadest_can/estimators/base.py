@@ -1,63 +1,25 @@
-"""The estimator interface shared by the PI-EKF, the passivity observer and the augmented EKF.
+"""What the estimators share: input validation, reset values and snapshot fields.
 
-Every estimator is driven by timestamps handed in by the caller (never the clock): ``predict(t_s,
-torque_nm)`` propagates the model from ``t_s`` of the last call to ``t_s`` with the torque held,
-``update(t_s, omega_rad_s)`` predicts to ``t_s`` if needed and corrects with a wheel-speed
-measurement. A tick without a measurement only predicts, so measurements may come at any rate.
-A bad number (NaN, inf, time going backwards) raises :class:`InvalidInputError` and changes nothing.
+The interface itself, :class:`Estimator` (timestamps handed in by the caller, never the clock; a
+bad number raises :class:`InvalidInputError` and changes nothing), is in
+:mod:`roadest_can.estimators.interface` and re-exported here: mypyc compiles this module, and a
+runtime-checkable protocol must stay a Python class.
 """
 
 from __future__ import annotations
 
 import math
-from typing import Any, Protocol, runtime_checkable
+from typing import Any
 
 import numpy as np
 
 from roadest_can.errors import InvalidInputError
+from roadest_can.estimators.interface import Estimator
 
-
-@runtime_checkable
-class Estimator(Protocol):
-    """What the gateway, the ECU and the experiments may rely on."""
-
-    name: str  #: the config ``kind`` ("pi_ekf", "passivity", ...)
-
-    @property
-    def t_s(self) -> float: ...  # time of the current estimate [s]
-
-    def reset(
-        self, t_s: float, omega_rad_s: float, theta: float | None = None, v_m_s: float | None = None
-    ) -> None: ...
-
-    def predict(self, t_s: float, torque_nm: float) -> None: ...
-
-    def update(self, t_s: float, omega_rad_s: float) -> None: ...
-
-    @property
-    def x(self) -> np.ndarray: ...  # (3,) copy: v [m/s], omega [rad/s], z [m]
-
-    @property
-    def P(self) -> np.ndarray: ...  # (3, 3) state covariance
-
-    @property
-    def theta(self) -> float: ...
-
-    @property
-    def theta_std(self) -> float: ...
-
-    @property
-    def innovation(self) -> float: ...  # last y - h(x_prior) [rad/s]
-
-    @property
-    def confidence(self) -> float: ...  # 0 (no idea) .. 1 (converged and observable)
-
-    @property
-    def observable(self) -> bool: ...  # is theta being corrected right now
-
-    def snapshot(self) -> dict[str, Any]: ...
-
-    def restore(self, snapshot: dict[str, Any]) -> None: ...
+__all__ = [
+    "Estimator", "all_finite", "check_kind", "finite", "reset_values", "snapshot_field",
+    "step_inputs", "step_to",
+]  # fmt: skip
 
 
 def finite(name: str, value: float) -> float:

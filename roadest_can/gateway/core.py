@@ -25,9 +25,9 @@ from typing import Any
 
 import can
 
-from roadest_can.canlog import Frame
 from roadest_can.errors import InvalidInputError
 from roadest_can.estimators.base import Estimator
+from roadest_can.frame import Frame
 from roadest_can.gateway.config import OutputConfig
 from roadest_can.physics import lugre
 from roadest_can.physics.params import VehicleParams
@@ -108,8 +108,7 @@ class GatewayCore:
 
     # -- input ------------------------------------------------------------------------------------
     def on_frame(self, frame: can.Message | Frame) -> None:
-        """Gate one received frame: a ``can.Message``, or replay's cheaper ``canlog.Frame``,
-        which carries the same attributes."""
+        """Gate one received frame: a ``can.Message``, or replay's cheaper ``Frame``."""
         sample = self.gate.process(frame)
         if sample is not None:
             self._pending.append(sample)

@@ -17,11 +17,13 @@ import math
 import os
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, NamedTuple, Protocol
+from typing import Any
 
+import can
 from cantools.database.can.message import Message
 
 from roadest_can.errors import ConfigError
+from roadest_can.frame import Frame
 from roadest_can.pickling import reduce_dataclass
 from roadest_can.protocol.checksum import ChecksumFn, make_checksum
 from roadest_can.protocol.counter import CounterConfig, CounterSupervisor, CounterVerdict
@@ -42,27 +44,6 @@ from roadest_can.protocol.status import Status
 log = logging.getLogger(__name__)
 
 KINDS = ("omega", "torque")
-
-
-class ReceivedFrame(Protocol):
-    """What the gate reads of a frame: a ``can.Message`` or replay's ``canlog.Frame``."""
-
-    @property
-    def timestamp(self) -> float: ...
-    @property
-    def arbitration_id(self) -> int: ...
-    @property
-    def data(self) -> bytes | bytearray: ...
-    @property
-    def dlc(self) -> int: ...
-    @property
-    def is_extended_id(self) -> bool: ...
-    @property
-    def is_fd(self) -> bool: ...
-    @property
-    def is_remote_frame(self) -> bool: ...
-    @property
-    def is_error_frame(self) -> bool: ...
 
 
 class RejectReason(enum.Enum):
@@ -110,12 +91,20 @@ _COUNTER_REJECT = {
 }
 
 
-class InputSample(NamedTuple):
-    """One accepted input: ``kind`` ``"omega"`` (rad/s) or ``"torque"`` (N m) at ``t_s`` (s)."""
+class InputSample:
+    """One accepted input: ``kind`` ``"omega"`` (rad/s) or ``"torque"`` (N m) at ``t_s`` (s).
 
-    kind: str
-    t_s: float
-    value: float
+    A plain class (compiled, one C allocation; a named tuple's ``__new__`` runs interpreted)."""
+
+    __slots__ = ("kind", "t_s", "value")
+
+    def __init__(self, kind: str, t_s: float, value: float) -> None:
+        self.kind = kind
+        self.t_s = t_s
+        self.value = value
+
+    def __repr__(self) -> str:
+        return f"InputSample(kind={self.kind!r}, t_s={self.t_s!r}, value={self.value!r})"
 
 
 @dataclass(frozen=True)
@@ -391,7 +380,7 @@ class InputGate:
         return sum(self.rejections.values())
 
     # ----------------------------------------------------------------- hot path
-    def _reject(self, reason: RejectReason, msg: ReceivedFrame, detail: object = "") -> None:
+    def _reject(self, reason: RejectReason, msg: Frame, detail: object = "") -> None:
         """Count and log (rate-limited) a rejection; callers return ``None`` after it."""
         self.rejections[reason] += 1
         self._log.warning(
@@ -404,8 +393,11 @@ class InputGate:
             detail,
         )
 
-    def process(self, msg: ReceivedFrame) -> InputSample | None:
+    def process(self, msg: can.Message | Frame) -> InputSample | None:
         """Gate one received frame; ``msg.timestamp`` (s) is its time."""
+        return self._process(msg if isinstance(msg, Frame) else Frame.from_message(msg))
+
+    def _process(self, msg: Frame) -> InputSample | None:
         if msg.is_error_frame:
             self._reject(RejectReason.ERROR_FRAME, msg)
             return None
@@ -489,11 +481,10 @@ class InputGate:
             counter.commit(count)
         freshness.observe(t_s)
         self.accepted += 1
-        return _new_sample(InputSample, (inp.kind, t_s, si))  # InputSample(...) without its __new__
+        return InputSample(inp.kind, t_s, si)
 
 
 _isfinite = math.isfinite
-_new_sample = tuple.__new__
 _ACCEPTED_COUNTER = frozenset(
     {CounterVerdict.INITIAL, CounterVerdict.OK, CounterVerdict.OK_SOME_LOST}
 )

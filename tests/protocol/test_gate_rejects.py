@@ -46,7 +46,9 @@ def raw_wheel_speed(raw_omega: int, counter: int, length: int = 5) -> bytearray:
 
 def test_accepts_and_converts(gate, encoder) -> None:
     sample = gate.process(encoder.wheel_speed(0.25, 12.3456))
-    assert sample == InputSample("omega", 0.25, pytest.approx(12.3456, abs=1e-4))
+    assert isinstance(sample, InputSample)
+    assert (sample.kind, sample.t_s) == ("omega", 0.25)
+    assert sample.value == pytest.approx(12.3456, abs=1e-4)
     sample = gate.process(encoder.wheel_torque(0.25, -0.75))
     assert sample is not None and sample.kind == "torque" and sample.value == pytest.approx(-0.75)
     assert gate.accepted == 2 and gate.rejected == 0

@@ -1,0 +1,57 @@
+"""The estimator interface: what the gateway, the ECU and the experiments may rely on.
+
+Every estimator is driven by timestamps handed in by the caller (never the clock): ``predict(t_s,
+torque_nm)`` propagates the model from ``t_s`` of the last call to ``t_s`` with the torque held,
+``update(t_s, omega_rad_s)`` predicts to ``t_s`` if needed and corrects with a wheel-speed
+measurement. A bad number (NaN, inf, time going backwards) raises
+:class:`~roadest_can.errors.InvalidInputError` and changes nothing.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+
+@runtime_checkable
+class Estimator(Protocol):
+    """What the gateway, the ECU and the experiments may rely on."""
+
+    name: str  #: the config ``kind`` ("pi_ekf", "passivity", ...)
+
+    @property
+    def t_s(self) -> float: ...  # time of the current estimate [s]
+
+    def reset(
+        self, t_s: float, omega_rad_s: float, theta: float | None = None, v_m_s: float | None = None
+    ) -> None: ...
+
+    def predict(self, t_s: float, torque_nm: float) -> None: ...
+
+    def update(self, t_s: float, omega_rad_s: float) -> None: ...
+
+    @property
+    def x(self) -> np.ndarray: ...  # (3,) copy: v [m/s], omega [rad/s], z [m]
+
+    @property
+    def P(self) -> np.ndarray: ...  # (3, 3) state covariance
+
+    @property
+    def theta(self) -> float: ...
+
+    @property
+    def theta_std(self) -> float: ...
+
+    @property
+    def innovation(self) -> float: ...  # last y - h(x_prior) [rad/s]
+
+    @property
+    def confidence(self) -> float: ...  # 0 (no idea) .. 1 (converged and observable)
+
+    @property
+    def observable(self) -> bool: ...  # is theta being corrected right now
+
+    def snapshot(self) -> dict[str, Any]: ...
+
+    def restore(self, snapshot: dict[str, Any]) -> None: ...
