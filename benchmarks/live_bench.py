@@ -115,13 +115,14 @@ def run_once(duration_s: float, foreign_hz: float, listen: bool, tag: str) -> di
     assert daemon.link is not None and daemon.link.rx_thread is not None
     rx = daemon.link.rx_thread
     sender = _Sender(channel, duration_s, foreign_hz)
-    cpu0 = _thread_cpu_s(loop) + _thread_cpu_s(rx)
+    loop0, rx0 = _thread_cpu_s(loop), _thread_cpu_s(rx)
     wall0 = time.monotonic()
     sender.start()
     sender.join()
     time.sleep(0.3)  # let the gateway drain what is queued
-    cpu1 = _thread_cpu_s(loop) + _thread_cpu_s(rx)
+    loop1, rx1 = _thread_cpu_s(loop), _thread_cpu_s(rx)
     wall1 = time.monotonic()
+    cpu0, cpu1 = loop0 + rx0, loop1 + rx1
     counters = dataclasses.asdict(daemon.link.counters)
     gate = daemon.core.gate
     accepted = gate.accepted
@@ -139,6 +140,8 @@ def run_once(duration_s: float, foreign_hz: float, listen: bool, tag: str) -> di
         "overflow": counters["overflow"],
         "no_drop": counters["overflow"] == 0 and accepted == sender.sent_inputs,
         "cpu_share_of_one_core": (cpu1 - cpu0) / (wall1 - wall0),
+        "cpu_share_loop_thread": (loop1 - loop0) / (wall1 - wall0),
+        "cpu_share_receive_thread": (rx1 - rx0) / (wall1 - wall0),
     }
     if lateness is not None:
         result["lateness_us"] = {"p50": lateness.p50_s * 1e6, "p99": lateness.p99_s * 1e6,

@@ -12,6 +12,7 @@ bus:
 loop:
   rate_hz: 1000               # estimator loop; inputs may come slower (100 Hz works)
   stats_interval_s: 10        # one-line stats log
+  timer_slack_ns: 1000        # the loop thread's timer slack (Linux default 50 us: late ticks)
 
 outputs:
   road_estimate_period_s: 0.010      # RoadEstimate, GenMsgCycleTime 10 ms

@@ -42,6 +42,7 @@ COMPILED_MODULES: tuple[str, ...] = (
     "roadest_can.gateway.core",
     "roadest_can.gateway.scheduler",
     "roadest_can.gateway.buslink",
+    "roadest_can.gateway.daemon",
 )
 
 #: written by setup.py next to this module when it compiles: {module: sha256 of its source}

@@ -43,12 +43,17 @@ class LoopConfig:
     rate_hz: float = 1000.0  #: estimator loop rate
     stats_interval_s: float = 10.0  #: one-line stats log period (0: never)
     startup_timeout_s: float = 30.0  #: how long to wait for the bus before READY=1 anyway
+    #: ns, the loop thread's timer slack (Linux; 0: the kernel's default, 50 us): how much later
+    #: than asked the kernel may end its sleeps
+    timer_slack_ns: int = 1000
 
     def __post_init__(self) -> None:
         if not 1.0 <= self.rate_hz <= 10_000.0:
             raise ConfigError("gateway config", "loop.rate_hz", "must be within 1..10000 Hz")
         if self.stats_interval_s < 0:
             raise ConfigError("gateway config", "loop.stats_interval_s", "must be >= 0")
+        if not 0 <= self.timer_slack_ns <= 50_000_000:
+            raise ConfigError("gateway config", "loop.timer_slack_ns", "must be within 0..5e7 ns")
 
 
 @dataclass(frozen=True)

@@ -25,7 +25,7 @@ from roadest_can.gateway.assembly import build_core
 from roadest_can.gateway.buslink import BusLink
 from roadest_can.gateway.config import GatewayConfig, load_gateway_config
 from roadest_can.gateway.core import GatewayCore
-from roadest_can.gateway.scheduler import DeadlineScheduler
+from roadest_can.gateway.scheduler import DeadlineScheduler, set_timer_slack
 from roadest_can.gateway.state_file import load_state, save_state
 from roadest_can.systemd.notify import Notifier, Watchdog
 from roadest_can.systemd.status_file import ServiceState, ServiceStatus, write_status
@@ -94,6 +94,8 @@ class GatewayDaemon:
         self.notifier.ready(f"running on {bus_name}")
         log.info("gateway running on %s, loop %.0f Hz", bus_name, config.loop.rate_hz)
         period = 1.0 / config.loop.rate_hz
+        if config.loop.timer_slack_ns and not set_timer_slack(config.loop.timer_slack_ns):
+            log.info("timer slack left at the kernel's default (prctl not available)")
         self.scheduler = scheduler = DeadlineScheduler(period)
         wall_offset = time.time() - time.monotonic()
         started = time.monotonic()

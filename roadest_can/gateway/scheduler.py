@@ -8,12 +8,17 @@ overrun and the schedule skips ahead instead of bursting to catch up.
 
 from __future__ import annotations
 
+import ctypes
+import sys
 import time
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+
+#: linux/prctl.h
+PR_SET_TIMERSLACK = 29
 
 
 @dataclass(frozen=True)
@@ -47,6 +52,19 @@ class LatenessStats:
             return LatenessSummary(self.ticks, self.overruns, 0.0, 0.0, self.max_s)
         p50, p99 = np.percentile(np.fromiter(self._recent, float), [50, 99])
         return LatenessSummary(self.ticks, self.overruns, float(p50), float(p99), self.max_s)
+
+
+def set_timer_slack(slack_ns: int) -> bool:
+    """Set the calling thread's timer slack (``prctl(PR_SET_TIMERSLACK)``; 0 restores the
+    default). Linux lets a sleep end up to the slack later than asked, 50 us by default, which
+    is a twentieth of a 1 kHz period. False where it is not available."""
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        return int(libc.prctl(PR_SET_TIMERSLACK, ctypes.c_ulong(slack_ns), 0, 0, 0)) == 0
+    except (OSError, AttributeError):
+        return False
 
 
 class DeadlineScheduler:
