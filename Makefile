@@ -6,8 +6,9 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 # Debian packages the tests use: can-utils (candump/canplayer/cangen/cansend as real peers),
-# qemu + busybox for the vcan VM, systemd for systemd-analyze (unit verification/security).
-APT_PACKAGES := can-utils qemu-system-x86 busybox-static systemd
+# qemu + busybox for the vcan VM, systemd for systemd-analyze (unit verification/security), gcc
+# and the Python headers for the mypyc-compiled hot path.
+APT_PACKAGES := can-utils qemu-system-x86 busybox-static systemd gcc python3-dev
 CONTAINER_APT_PACKAGES := podman debootstrap
 
 .PHONY: all venv deps sysdeps demo test test-unit test-vcan lint bench paper test-container clean
@@ -44,6 +45,9 @@ sysdeps:
 	command -v qemu-system-x86_64 >/dev/null || missing="$$missing qemu-system-x86"; \
 	test -x /bin/busybox || missing="$$missing busybox-static"; \
 	command -v systemd-analyze >/dev/null || missing="$$missing systemd"; \
+	command -v cc >/dev/null || missing="$$missing gcc libc6-dev"; \
+	$(PYTHON) -c 'import os, sysconfig, sys; sys.exit(not os.path.exists(os.path.join(sysconfig.get_paths()["include"], "Python.h")))' \
+	  || missing="$$missing python3-dev"; \
 	if [ -n "$$missing" ]; then \
 	  echo "installing Debian packages:$$missing"; \
 	  SUDO=""; [ "$$(id -u)" = 0 ] || SUDO=sudo; \
@@ -51,7 +55,7 @@ sysdeps:
 	  DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq --no-install-recommends $$missing; \
 	fi
 
-deps: venv sysdeps
+deps: sysdeps venv
 
 demo: venv
 	$(VENV)/bin/roadest-can demo

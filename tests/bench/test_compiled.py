@@ -3,6 +3,7 @@ output to the same sources run interpreted (roadest_can/buildinfo.py)."""
 
 from __future__ import annotations
 
+import json
 import os
 import pickle
 import subprocess
@@ -91,7 +92,7 @@ def test_compiled_replay_equals_the_interpreted_sources(
         )  # fmt: skip
         outputs[label] = (out.read_bytes(), csv.read_bytes())
     assert outputs["compiled"][0] == outputs["interpreted"][0]
-    assert outputs["compiled"][1] == outputs["interpreted"][1]  # every estimate, full precision
+    assert outputs["compiled"][1] == outputs["interpreted"][1]  # the CSV (6 decimals)
     assert len(outputs["compiled"][1].splitlines()) > 300
 
 
@@ -113,3 +114,47 @@ def test_compiled_dataclasses_cross_process_boundaries(paper_log: Path, tmp_path
     for value in values:
         assert pickle.loads(pickle.dumps(value)) == value, type(value).__name__
     assert sum(1 for _ in iter_log(paper_log)) > 7000
+
+
+#: run in a child process: every estimator over the simulated paper run, every number of every
+#: step (theta, its std, the state and its covariance, the innovation) hashed at full precision
+_TRAJECTORY_DIGEST = """
+import hashlib, json, sys
+from roadest_can.estimators.config import EstimatorConfig, make_estimator
+from roadest_can.physics.params import load_vehicle_params
+from roadest_can.physics.scenario import load_scenario
+from roadest_can.physics.simulator import simulate
+p = load_vehicle_params()
+sim = simulate(load_scenario("paper"), p, seed=11)
+t, u, y = sim.t_s.tolist(), sim.u.tolist(), sim.y.tolist()
+out = {"plant": hashlib.sha256(sim.x.tobytes() + sim.y.tobytes()).hexdigest()}
+for kind in sys.argv[1:]:
+    est = make_estimator(EstimatorConfig.from_mapping({"kind": kind}), p)
+    est.reset(t[0], y[0])
+    digest = hashlib.sha256()
+    for k in range(1, len(t)):
+        est.predict(t[k], u[k - 1])
+        est.update(t[k], y[k])
+        numbers = (est.theta, est.theta_std, est.innovation, *est.x.tolist(), *est.P.ravel())
+        digest.update(repr([float(q) for q in numbers]).encode())
+    out[kind] = [digest.hexdigest(), repr(est.theta)]
+print(json.dumps(out))
+"""
+
+
+def test_compiled_estimators_equal_the_interpreted_sources_bit_for_bit(tmp_path: Path) -> None:
+    kinds = ["pi_ekf", "change_ekf", "passivity"]
+    reference = buildinfo.interpreted_copy(tmp_path / "pure")
+    results = []
+    for env_path in (None, reference):
+        env = dict(os.environ, ROADEST_CAN_DATA=str(data_root()))
+        if env_path is not None:
+            env["PYTHONPATH"] = str(env_path)
+        run = subprocess.run(
+            [sys.executable, "-c", _TRAJECTORY_DIGEST, *kinds], cwd=env_path or REPO, env=env,
+            check=True, capture_output=True, text=True, timeout=600,
+        )  # fmt: skip
+        results.append(json.loads(run.stdout))
+    compiled, interpreted = results
+    assert compiled == interpreted
+    assert set(compiled) == {"plant", *kinds}
