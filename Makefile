@@ -24,15 +24,17 @@ $(STAMP): pyproject.toml setup.py
 # The hot path compiled with mypyc, in place (roadest_can/buildinfo.py lists the modules). Redone
 # whenever a source changes: an extension older than its .py would run instead of the edit.
 # ROADEST_CAN_COMPILE=0 make ... keeps everything interpreted (the extensions are removed).
-COMPILED := $(VENV)/.compiled
+COMPILE_MODE := $(or $(ROADEST_CAN_COMPILE),auto)
+COMPILED := $(VENV)/.compiled-$(COMPILE_MODE)
 SOURCES := $(shell find roadest_can -name '*.py') setup.py mypyc.ini
 $(COMPILED): $(STAMP) $(SOURCES)
-	@if [ "$${ROADEST_CAN_COMPILE:-auto}" = 0 ]; then \
+	rm -f $(VENV)/.compiled-*
+	@if [ "$(COMPILE_MODE)" = 0 ]; then \
 	  find roadest_can -name '*.so' -delete; rm -f roadest_can/_compiled_sources.json; \
 	else \
 	  echo "compiling the hot path with mypyc (about 30 s)"; \
-	  $(PY) setup.py --quiet build_ext --inplace > $(VENV)/compile.log 2>&1 \
-	    || { cat $(VENV)/compile.log; exit 1; }; \
+	  ROADEST_CAN_COMPILE=$(COMPILE_MODE) $(PY) setup.py --quiet build_ext --inplace \
+	    > $(VENV)/compile.log 2>&1 || { cat $(VENV)/compile.log; exit 1; }; \
 	fi
 	touch $@
 

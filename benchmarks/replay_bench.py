@@ -145,14 +145,20 @@ def run(quick: bool) -> dict[str, Any]:
         "target_met": base_s >= 5.0 * ours_pi,
     }  # fmt: skip
 
-    # -- several logs at once
+    # -- several logs at once: long enough (6x the slice) that a worker's start-up (imports,
+    # building the core) is small against its replay
     cores = os.cpu_count() or 1
-    jobs = [(slice_log, OUT_DIR / f"pool_{k}.log") for k in range(max(cores, 2))]
+    pool_log = OUT_DIR / "pool.log"
+    pool_info = write_log(pool_log, 6 * slice_s)
+    single_s, _ = _timed(replay, pool_log, OUT_DIR / "pool_single.log", pi_config)
+    jobs = [(pool_log, OUT_DIR / f"pool_{k}.log") for k in range(max(cores, 2))]
     one_s, _ = _timed(replay_many, jobs, pi_config, 1)
     many_s, reports = _timed(replay_many, jobs, pi_config, len(jobs))
-    same = all((OUT_DIR / "slice_pi.log").read_bytes() == dst.read_bytes() for _, dst in jobs)
+    same = all((OUT_DIR / "pool_single.log").read_bytes() == dst.read_bytes() for _, dst in jobs)
     results["worker_pool"] = {
-        "logs": len(jobs), "cores": cores, "one_worker_s": one_s, "pool_s": many_s,
+        "logs": len(jobs), "log_s": pool_info["duration_s"], "cores": cores,
+        "single_replay_s": single_s, "one_worker_s": one_s, "pool_s": many_s,
         "scaling": ratio(one_s, many_s), "outputs_equal_single_replay": same,
     }  # fmt: skip
+    pool_log.unlink()
     return results

@@ -117,8 +117,10 @@ class GatewayCore:
     def tick(self, t_s: float) -> list[can.Message]:
         """Run the estimator to ``t_s`` and return the frames due at ``t_s``."""
         pending, self._pending = self._pending, []
-        if len(pending) > 1:
-            pending.sort(key=_sample_time)
+        for k in range(1, len(pending)):  # almost always in order already: look first
+            if _sample_order(pending[k]) < _sample_order(pending[k - 1]):
+                pending.sort(key=_sample_order)
+                break
         for sample in pending:
             self._apply(sample)
         gate = self.gate
@@ -259,8 +261,11 @@ class GatewayCore:
         return Status.OK
 
 
-def _sample_time(sample: InputSample) -> float:
-    return sample.t_s
+def _sample_order(sample: InputSample) -> tuple[float, int]:
+    """Time order; at equal times the torque first (it holds from its instant on, zero-order
+    hold, so the wheel speed measured at that instant is corrected with it), as the ECU sends
+    them, whichever arrived first."""
+    return sample.t_s, 0 if sample.kind == "torque" else 1
 
 
 def _next_due(due_s: float, period_s: float, now_s: float) -> float:

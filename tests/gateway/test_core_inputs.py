@@ -106,3 +106,29 @@ def test_outputs_can_be_fd(config):
     core, enc = build_core(fd_config), Encoder()
     out = feed(core, enc, 0.0, 0.1)
     assert out and all(m.is_fd for m in out)
+
+
+def test_samples_of_one_tick_are_applied_in_time_order(config):
+    """Between two ticks the wheel speeds arrive before the torques of the same instants (each
+    message in its own counter sequence): the core applies them by timestamp, the torque first
+    at equal times, and the estimate equals the one from frames sent in that order, exactly."""
+    results = []
+    for speeds_first in (False, True):
+        core, enc = build_core(config), Encoder()
+        feed(core, enc, 0.0, 0.5)
+        for k in range(200):
+            t = 0.5 + k * 0.004
+            instants = [t + j * 1e-3 for j in range(4)]  # four samples per 4 ms tick
+            torques = [enc.wheel_torque(ti, -1.5 - 0.3 * (j % 2)) for j, ti in enumerate(instants)]
+            speeds = [enc.wheel_speed(ti, 99.0) for ti in instants]
+            if speeds_first:
+                frames = speeds + torques
+            else:
+                frames = [f for pair in zip(torques, speeds, strict=True) for f in pair]
+            for frame in frames:
+                core.on_frame(frame)
+            core.tick(t + 0.0035)
+        assert core.gate.rejected == 0
+        est = core.estimator
+        results.append((est.t_s, est.theta, tuple(est.x)))
+    assert results[0] == results[1]
