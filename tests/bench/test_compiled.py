@@ -39,7 +39,7 @@ def test_the_build_is_what_was_asked_for() -> None:
     assert not wrong, f"{'not ' if want else ''}compiled: {wrong} (run make, or make clean)"
 
 
-def test_no_extension_is_older_than_its_source() -> None:
+def test_compiled_modules_were_built_from_these_sources() -> None:
     assert buildinfo.stale_extensions() == [], "sources edited after the build: run make"
 
 
