@@ -9,6 +9,12 @@ from __future__ import annotations
 
 import can
 
+#: the attributes of a :class:`Frame`, in constructor order
+FIELDS = (
+    "timestamp", "arbitration_id", "data", "is_extended_id", "is_fd", "is_remote_frame",
+    "is_error_frame", "channel", "bitrate_switch", "error_state_indicator", "dlc",
+)  # fmt: skip
+
 
 class Frame:
     """A CAN frame with :class:`can.Message`'s attribute names (a cheap stand-in for it).
@@ -18,10 +24,7 @@ class Frame:
     millisecond of log.
     """
 
-    __slots__ = (
-        "timestamp", "arbitration_id", "data", "is_extended_id", "is_fd", "is_remote_frame",
-        "is_error_frame", "channel", "bitrate_switch", "error_state_indicator", "dlc",
-    )  # fmt: skip
+    __slots__ = FIELDS
 
     def __init__(
         self,
@@ -65,7 +68,7 @@ class Frame:
     __hash__ = None  # type: ignore[assignment]  # mutable, compared by value
 
     def __repr__(self) -> str:
-        pairs = zip(self.__slots__, self._fields(), strict=True)
+        pairs = zip(FIELDS, self._fields(), strict=True)
         return f"Frame({', '.join(f'{name}={value!r}' for name, value in pairs)})"
 
     @classmethod
