@@ -6,7 +6,8 @@ input) on absolute deadlines, plus foreign frames when asked; a listener bus rec
 gateway sends. Measured:
 
 * CPU share of one core: CPU time of the gateway's own two threads (loop and bus receive), read
-  from their thread CPU clocks, over the wall time of the run (the sender is not counted);
+  from their thread CPU clocks, over the wall time of the run (the sender is not counted); and,
+  as the floor, the share of a thread that only waits on the same 1 kHz deadlines;
 * loop lateness p50/p99/max from the scheduler's ``LatenessStats``;
 * WheelSpeed -> next RoadEstimate latency (send times on the virtual bus), and the age of the
   newest WheelSpeed when a RoadEstimate goes out;
@@ -34,6 +35,7 @@ import numpy as np
 from benchmarks.common import OUT_DIR, paper_frames
 from roadest_can.gateway.config import load_gateway_config
 from roadest_can.gateway.daemon import GatewayDaemon
+from roadest_can.gateway.scheduler import DeadlineScheduler, set_timer_slack
 
 ROAD_ESTIMATE_ID = 0x300
 FOREIGN_ID = 0x555
@@ -176,8 +178,31 @@ def _latency(speed_s: np.ndarray, estimate_s: np.ndarray) -> dict[str, float]:
     }
 
 
+def idle_loop(duration_s: float) -> dict[str, float]:
+    """The floor: a thread that only waits on the 1 kHz deadlines (timer slack as the daemon
+    sets it), with nothing to do: its CPU share and lateness on this machine."""
+    result: dict[str, float] = {}
+
+    def loop() -> None:
+        set_timer_slack(load_gateway_config().loop.timer_slack_ns)
+        scheduler = DeadlineScheduler(0.001)
+        cpu0, wall0 = time.thread_time(), time.monotonic()
+        while time.monotonic() - wall0 < duration_s:
+            scheduler.wait()
+        result["cpu_share_of_one_core"] = (time.thread_time() - cpu0) / (time.monotonic() - wall0)
+        summary = scheduler.stats.summary()
+        result["lateness_p50_us"] = 1e6 * summary.p50_s
+        result["lateness_p99_us"] = 1e6 * summary.p99_s
+
+    thread = threading.Thread(target=loop, name="bench-idle-loop")
+    thread.start()
+    thread.join()
+    return result
+
+
 def run(quick: bool) -> dict[str, Any]:
     OUT_DIR.mkdir(parents=True, exist_ok=True)
+    idle = idle_loop(1.0 if quick else 5.0)
     main = run_once(2.0 if quick else 10.0, 0.0, listen=True, tag="main")
     rates = (4000.0,) if quick else (2000.0, 4000.0, 6000.0, 8000.0, 12000.0, 16000.0)
     steps = [run_once(1.0 if quick else 3.0, hz, listen=False, tag=f"f{int(hz)}") for hz in rates]
@@ -186,6 +211,7 @@ def run(quick: bool) -> dict[str, Any]:
         "bus": "python-can virtual (in-process)",
         "native_vcan": "not measured here: no SocketCAN on this machine "
         "(scripts/native_vcan_timing.py where vcan exists)",
+        "idle_1khz_loop": idle,
         "main": main,
         "foreign_load_steps": steps,
         "max_total_rate_absorbed_hz": absorbed,
