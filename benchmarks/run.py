@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 import time
@@ -37,7 +38,10 @@ def run_live_in_child(quick: bool) -> dict[str, Any]:
     cmd = [sys.executable, str(Path(__file__).resolve()), "--section", "live", "--child"]
     if quick:
         cmd.append("--quick")
-    done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, check=False)
+    # as the systemd unit and the image run the daemon: one BLAS thread (its worker threads
+    # would spin beside the loop; docs/performance.md)
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
+    done = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, check=False)
     if done.returncode != 0:
         raise RuntimeError(f"live benchmark failed:\n{done.stderr}")
     result: dict[str, Any] = json.loads(done.stdout)

@@ -56,7 +56,9 @@ RUN useradd --system --uid 10001 --user-group --no-create-home --home-dir /var/l
 ENV PATH=/opt/roadest-can/bin:/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin \
     ROADEST_CAN_DATA=/usr/share/roadest-can \
     STATE_DIRECTORY=/var/lib/roadest-can \
-    PYTHONUNBUFFERED=1
+    PYTHONUNBUFFERED=1 \
+    OPENBLAS_NUM_THREADS=1 \
+    OMP_NUM_THREADS=1
 VOLUME /var/lib/roadest-can
 USER roadest:roadest
 WORKDIR /var/lib/roadest-can
