@@ -176,6 +176,11 @@ class AugmentedEkf:
         return self._t
 
     @property
+    def state(self) -> tuple[float, float, float]:
+        v, w, z = (float(q) for q in self._xa[:3])
+        return v, w, z
+
+    @property
     def x(self) -> np.ndarray:
         return self._xa[:3].copy()
 

@@ -17,8 +17,8 @@ from roadest_can.errors import InvalidInputError
 from roadest_can.estimators.interface import Estimator
 
 __all__ = [
-    "Estimator", "all_finite", "check_kind", "finite", "reset_values", "snapshot_field",
-    "step_inputs", "step_to",
+    "Estimator", "all_finite", "check_kind", "finite", "is_finite", "reset_values",
+    "snapshot_field", "step_inputs", "step_to",
 ]  # fmt: skip
 
 
@@ -79,16 +79,25 @@ def step_inputs(
     except (TypeError, ValueError):
         t = x = math.nan
     dt = t - now_s
-    if dt >= 0.0 and math.isfinite(t + x):
+    if dt >= 0.0 and is_finite(t + x):
         return t, dt, x
     t, dt = step_to(name, t_s, now_s)
     return t, dt, finite(f"{name}: {value_name}", value)
 
 
+def is_finite(value: float) -> bool:
+    """``math.isfinite(value)`` as arithmetic: ``x - x`` is 0 for a finite float and NaN for an
+    inf or a NaN. Compiled, it is two C operations instead of a call into the math module."""
+    return value - value == 0.0
+
+
 def all_finite(values: tuple[float, ...]) -> bool:
     """Every value finite. One sum decides (an inf or NaN makes it inf or NaN); the values are
     looked at one by one only when the sum is not finite, since finite values can overflow it."""
-    return math.isfinite(sum(values)) or all(math.isfinite(q) for q in values)
+    total = 0.0
+    for value in values:
+        total += value
+    return is_finite(total) or all(math.isfinite(q) for q in values)
 
 
 def snapshot_field(snapshot: dict[str, Any], key: str, shape: tuple[int, ...]) -> np.ndarray:

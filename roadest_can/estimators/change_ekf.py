@@ -262,6 +262,10 @@ class ChangeEkf:
         return self._t
 
     @property
+    def state(self) -> tuple[float, float, float]:
+        return self._x
+
+    @property
     def x(self) -> np.ndarray:
         return np.array(self._x)
 

@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import math
 
+from roadest_can.estimators.base import is_finite
 from roadest_can.physics.lugre import constants, linearise_flat
 from roadest_can.physics.params import VehicleParams
 
@@ -137,7 +138,7 @@ def is_covariance(P: Sym3) -> bool:
     p00, p01, p02, p11, p12, p22 = P
     # a finite sum means every entry is finite (an inf or NaN entry makes the sum inf or NaN);
     # only a non-finite sum (possibly an overflow of finite entries) needs the per-entry test
-    if not math.isfinite(p00 + p01 + p02 + p11 + p12 + p22) and not all(
+    if not is_finite(p00 + p01 + p02 + p11 + p12 + p22) and not all(
         math.isfinite(q) for q in P
     ):
         return False
@@ -281,7 +282,7 @@ def is_covariance4(P: Sym4) -> bool:
     """Finite and positive definite (Cholesky on the 4x4, written out)."""
     p00, p01, p02, p03, p11, p12, p13, p22, p23, p33 = P
     # finite sum => every entry finite (see is_covariance); else the per-entry test decides
-    if not math.isfinite(p00 + p01 + p02 + p03 + p11 + p12 + p13 + p22 + p23 + p33) and not all(
+    if not is_finite(p00 + p01 + p02 + p03 + p11 + p12 + p13 + p22 + p23 + p33) and not all(
         math.isfinite(q) for q in P
     ):
         return False

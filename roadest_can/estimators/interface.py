@@ -35,6 +35,9 @@ class Estimator(Protocol):
     def x(self) -> np.ndarray: ...  # (3,) copy: v [m/s], omega [rad/s], z [m]
 
     @property
+    def state(self) -> tuple[float, float, float]: ...  # x as floats, without an array
+
+    @property
     def P(self) -> np.ndarray: ...  # (3, 3) state covariance
 
     @property

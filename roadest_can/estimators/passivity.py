@@ -162,6 +162,10 @@ class PassivityObserver:
         return self._t
 
     @property
+    def state(self) -> tuple[float, float, float]:
+        return self._s[0], self._s[1], self._s[2]
+
+    @property
     def x(self) -> np.ndarray:
         return np.array(self._s[:3])
 

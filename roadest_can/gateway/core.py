@@ -222,7 +222,7 @@ class GatewayCore:
         p = self.params
         if self._running:  # the filter's state; held at its last sample while an input is stale
             est = self.estimator
-            v, omega, z = (float(q) for q in est.x)
+            v, omega, z = est.state
             theta = est.theta
             force = lugre.tyre_force(v, omega, z, theta, p)
             status = self._status(input_status)

@@ -28,7 +28,10 @@ def _make(kind: str) -> Estimator:
 
 @pytest.mark.parametrize("kind", KINDS)
 def test_is_an_estimator(kind):
-    assert isinstance(_make(kind), Estimator)
+    est = _make(kind)
+    assert isinstance(est, Estimator)
+    assert est.state == tuple(est.x.tolist())  # the array-free accessor of the gateway core
+    assert all(type(q) is float for q in est.state)
 
 
 @pytest.mark.parametrize("kind", KINDS)
