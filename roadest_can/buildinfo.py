@@ -36,6 +36,7 @@ COMPILED_MODULES: tuple[str, ...] = (
     "roadest_can.protocol.counter",
     "roadest_can.protocol.freshness",
     "roadest_can.protocol.e2e",
+    "roadest_can.protocol.unpack",
     "roadest_can.protocol.gate",
     "roadest_can.protocol.codec",
     "roadest_can.gateway.inputs",

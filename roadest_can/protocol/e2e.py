@@ -31,8 +31,8 @@ def _table(poly: int) -> tuple[int, ...]:
 
 
 _TABLE = _table(Crc8Autosar._poly)
-_INIT = Crc8Autosar._initvalue
-_XOR_OUT = Crc8Autosar._xor_output
+_INIT: int = int(Crc8Autosar._initvalue)
+_XOR_OUT: int = int(Crc8Autosar._xor_output)
 
 
 def profile2_crc(payload: bytes | bytearray, data_id: int) -> int:
@@ -52,17 +52,19 @@ def profile2_crc_fast(payload: bytes | bytearray, data_id: int) -> int:
     return table[crc ^ data_id] ^ _XOR_OUT
 
 
-def profile2_crc_for(data_id: int) -> Callable[[bytes | bytearray], int]:
+def profile2_crc_for(data_id: int) -> Callable[[bytes], int]:
     """``payload -> profile2_crc_fast(payload, data_id)`` for one data ID (checked against cantools
-    as it is built): the last table step and the final XOR are one lookup in a table for that ID."""
-    table = _TABLE
-    final = tuple(table[crc ^ data_id] ^ _XOR_OUT for crc in range(256))
-    init = _INIT
+    as it is built): the last table step and the final XOR are one lookup in a table for that ID.
+    The payload is ``bytes`` (a received frame's data): indexed, compiled, each step is a C
+    lookup."""
+    table: tuple[int, ...] = _TABLE
+    final: tuple[int, ...] = tuple(table[crc ^ data_id] ^ _XOR_OUT for crc in range(256))
+    init: int = _INIT
 
-    def crc(payload: bytes | bytearray) -> int:
+    def crc(payload: bytes) -> int:
         value = init
-        for byte in payload[1:]:
-            value = table[value ^ byte]
+        for k in range(1, len(payload)):
+            value = table[value ^ payload[k]]
         return final[value]
 
     for payload in (b"\x00\x00", bytes(range(8)), b"\xff" * 5):

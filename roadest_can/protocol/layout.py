@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import random
 from collections.abc import Callable, Mapping, Sequence
+from typing import Any
 
 from cantools.database.can.message import Message
 from cantools.database.can.signal import Signal
@@ -32,12 +33,18 @@ from cantools.database.conversion import (
     NamedSignalConversion,
 )
 
+from roadest_can.buildinfo import is_compiled
+from roadest_can.protocol.unpack import FieldSpec, FieldUnpacker
+
 Decoder = Callable[[bytes | bytearray], dict[str, float]]
-Values = Callable[[bytes | bytearray], tuple[float, ...]]
+Values = Callable[[bytes | bytearray], tuple[Any, ...]]
 Encoder = Callable[[Mapping[str, float]], bytes]
 
 #: payloads (decode) or value sets (encode) a compiled function is checked on at build time
 SELF_CHECKS = 64
+
+#: built with mypyc: decode through the compiled loop of ``unpack`` rather than generated code
+_UNPACKER_COMPILED = is_compiled("roadest_can.protocol.unpack")
 
 
 def _simple(signal: Signal) -> bool:
@@ -69,11 +76,19 @@ def compile_values(message: Message, names: Sequence[str]) -> Values | None:
 
     The function is straight-line Python generated from the layout integers (as ``dataclasses``
     generates ``__init__``): one ``int.from_bytes``, then per signal a shift, a mask, the sign
-    extension and the scaling, no loop and no dict. The payload must already have the message's
+    extension and the scaling, no loop and no dict. Built with mypyc, it is instead a
+    :class:`~roadest_can.protocol.unpack.FieldUnpacker`, the same operations in a compiled loop
+    (generated code would run interpreted there). The payload must already have the message's
     length (the gate checks it first).
     """
     if not _compilable(message):
         return None
+    if _UNPACKER_COMPILED:
+        unpacker = _unpacker(message, names)
+        if unpacker is None:
+            return None
+        _check_values(message, unpacker, tuple(names))
+        return unpacker
     lines = ["def values(payload):", "    bits = from_bytes(payload, 'little')"]
     namespace: dict[str, object] = {"from_bytes": int.from_bytes}
     results = []
@@ -101,6 +116,25 @@ def compile_values(message: Message, names: Sequence[str]) -> Values | None:
     values: Values = namespace["values"]  # type: ignore[assignment]
     _check_values(message, values, tuple(names))
     return values
+
+
+def _unpacker(message: Message, names: Sequence[str]) -> FieldUnpacker | None:
+    """The same layout as :func:`compile_values` generates, for the compiled loop."""
+    fields: list[FieldSpec] = []
+    for name in names:
+        signal = message.get_signal_by_name(name)
+        if not _simple(signal):
+            return None
+        conv = BaseConversion.factory(
+            scale=signal.conversion.scale, offset=signal.conversion.offset, is_float=False
+        )
+        identity = type(conv) is IdentityConversion
+        fields.append((
+            int(signal.start), (1 << signal.length) - 1,
+            1 << (signal.length - 1) if signal.is_signed else 0,
+            None if identity else conv.scale, None if identity else conv.offset, identity,
+        ))  # fmt: skip
+    return FieldUnpacker(fields)
 
 
 def compile_decoder(message: Message, names: Sequence[str]) -> Decoder | None:
