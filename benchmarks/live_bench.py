@@ -33,6 +33,7 @@ import can
 import numpy as np
 
 from benchmarks.common import OUT_DIR, paper_frames
+from roadest_can.gateway.assembly import build_core
 from roadest_can.gateway.config import load_gateway_config
 from roadest_can.gateway.daemon import GatewayDaemon
 from roadest_can.gateway.scheduler import DeadlineScheduler, set_timer_slack
@@ -200,9 +201,25 @@ def idle_loop(duration_s: float) -> dict[str, float]:
     return result
 
 
+def core_work_per_tick() -> dict[str, float]:
+    """The gateway's own work in a tick without the sleep or a bus: the paper's WheelSpeed and
+    WheelTorque ``can.Message`` objects through ``on_frame`` and one ``tick`` per millisecond."""
+    frames = [m for m in paper_frames() if m.arbitration_id in (0x100, 0x101)]
+    core = build_core(load_gateway_config())
+    ticks = 0
+    cpu0 = time.thread_time()
+    for k in range(0, len(frames) - 1, 2):
+        core.on_frame(frames[k])
+        core.on_frame(frames[k + 1])
+        core.tick(frames[k + 1].timestamp + 0.0005)
+        ticks += 1
+    return {"ticks": ticks, "cpu_us_per_tick": 1e6 * (time.thread_time() - cpu0) / ticks}
+
+
 def run(quick: bool) -> dict[str, Any]:
     OUT_DIR.mkdir(parents=True, exist_ok=True)
     idle = idle_loop(1.0 if quick else 5.0)
+    work = core_work_per_tick()
     main = run_once(2.0 if quick else 10.0, 0.0, listen=True, tag="main")
     rates = (4000.0,) if quick else (2000.0, 4000.0, 6000.0, 8000.0, 12000.0, 16000.0)
     steps = [run_once(1.0 if quick else 3.0, hz, listen=False, tag=f"f{int(hz)}") for hz in rates]
@@ -212,6 +229,7 @@ def run(quick: bool) -> dict[str, Any]:
         "native_vcan": "not measured here: no SocketCAN on this machine "
         "(scripts/native_vcan_timing.py where vcan exists)",
         "idle_1khz_loop": idle,
+        "core_work_per_tick": work,
         "main": main,
         "foreign_load_steps": steps,
         "max_total_rate_absorbed_hz": absorbed,

@@ -53,6 +53,8 @@ def test_quick_benchmark_runs_and_checks_agree(tmp_path: Path) -> None:
     assert main["inputs_accepted"] > 0 and "lateness_us" in main and "latency_ms" in main
     idle = sections["live"]["idle_1khz_loop"]
     assert 0.0 < idle["cpu_share_of_one_core"] < 1.0 and idle["lateness_p99_us"] > 0.0
+    work = sections["live"]["core_work_per_tick"]
+    assert work["ticks"] > 10_000 and work["cpu_us_per_tick"] > 0.0
 
 
 def test_pi_ekf_equals_filterpy_and_numpy_runs_of_its_equations() -> None:
