@@ -81,18 +81,21 @@ def compile_values(message: Message, names: Sequence[str]) -> Values | None:
     (generated code would run interpreted there). The payload must already have the message's
     length (the gate checks it first).
     """
+    specs = _field_specs(message, names)
+    if specs is None:
+        return None
+    values: Values = FieldUnpacker(specs) if _UNPACKER_COMPILED else _generated(specs)
+    _check_values(message, values, tuple(names))
+    return values
+
+
+def _field_specs(message: Message, names: Sequence[str]) -> list[FieldSpec] | None:
+    """Per signal of ``names``: start bit, mask, sign bit (0: unsigned), scale, offset and
+    whether the conversion is the identity; ``None`` when one is not compiled (module doc)."""
     if not _compilable(message):
         return None
-    if _UNPACKER_COMPILED:
-        unpacker = _unpacker(message, names)
-        if unpacker is None:
-            return None
-        _check_values(message, unpacker, tuple(names))
-        return unpacker
-    lines = ["def values(payload):", "    bits = from_bytes(payload, 'little')"]
-    namespace: dict[str, object] = {"from_bytes": int.from_bytes}
-    results = []
-    for k, name in enumerate(names):
+    specs: list[FieldSpec] = []
+    for name in names:
         signal = message.get_signal_by_name(name)
         if not _simple(signal):
             return None
@@ -100,41 +103,36 @@ def compile_values(message: Message, names: Sequence[str]) -> Values | None:
         conv = BaseConversion.factory(
             scale=signal.conversion.scale, offset=signal.conversion.offset, is_float=False
         )
-        shifted = f"(bits >> {int(signal.start)})" if signal.start else "bits"
-        lines.append(f"    r{k} = {shifted} & {(1 << signal.length) - 1}")
-        if signal.is_signed:
-            lines.append(f"    if r{k} & {1 << (signal.length - 1)}:")
-            lines.append(f"        r{k} -= {1 << signal.length}")
-        if type(conv) is IdentityConversion:
-            results.append(f"r{k}")
-        else:
-            namespace[f"scale{k}"] = conv.scale
-            namespace[f"offset{k}"] = conv.offset
-            results.append(f"r{k} * scale{k} + offset{k}")
-    lines.append(f"    return ({''.join(r + ', ' for r in results)})")
-    exec("\n".join(lines), namespace)  # noqa: S102 - source built above from layout integers only
-    values: Values = namespace["values"]  # type: ignore[assignment]
-    _check_values(message, values, tuple(names))
-    return values
-
-
-def _unpacker(message: Message, names: Sequence[str]) -> FieldUnpacker | None:
-    """The same layout as :func:`compile_values` generates, for the compiled loop."""
-    fields: list[FieldSpec] = []
-    for name in names:
-        signal = message.get_signal_by_name(name)
-        if not _simple(signal):
-            return None
-        conv = BaseConversion.factory(
-            scale=signal.conversion.scale, offset=signal.conversion.offset, is_float=False
-        )
         identity = type(conv) is IdentityConversion
-        fields.append((
+        specs.append((
             int(signal.start), (1 << signal.length) - 1,
             1 << (signal.length - 1) if signal.is_signed else 0,
             None if identity else conv.scale, None if identity else conv.offset, identity,
         ))  # fmt: skip
-    return FieldUnpacker(fields)
+    return specs
+
+
+def _generated(specs: list[FieldSpec]) -> Values:
+    """``specs`` as straight-line Python (the interpreted path)."""
+    lines = ["def values(payload):", "    bits = from_bytes(payload, 'little')"]
+    namespace: dict[str, object] = {"from_bytes": int.from_bytes}
+    results = []
+    for k, (start, mask, sign_bit, scale, offset, identity) in enumerate(specs):
+        shifted = f"(bits >> {start})" if start else "bits"
+        lines.append(f"    r{k} = {shifted} & {mask}")
+        if sign_bit:
+            lines.append(f"    if r{k} & {sign_bit}:")
+            lines.append(f"        r{k} -= {mask + 1}")
+        if identity:
+            results.append(f"r{k}")
+        else:
+            namespace[f"scale{k}"] = scale
+            namespace[f"offset{k}"] = offset
+            results.append(f"r{k} * scale{k} + offset{k}")
+    lines.append(f"    return ({''.join(r + ', ' for r in results)})")
+    exec("\n".join(lines), namespace)  # noqa: S102 - source built above from layout integers only
+    values: Values = namespace["values"]  # type: ignore[assignment]
+    return values
 
 
 def compile_decoder(message: Message, names: Sequence[str]) -> Decoder | None:
