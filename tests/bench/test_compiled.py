@@ -101,6 +101,7 @@ def test_compiled_dataclasses_cross_process_boundaries(paper_log: Path, tmp_path
     config = load_gateway_config(_config(tmp_path, "change_ekf"))
     report = replay(paper_log, tmp_path / "out.log", config)
     assert isinstance(report, ReplayReport) and isinstance(report.final, Estimate)
+    assert report.rejected["crc_mismatch"] == 1  # the fixture's bad frame reached the gate
     assert report.final.status in set(Status)
     values = [
         report,
