@@ -7,7 +7,6 @@ The list of compiled modules is ``roadest_can/buildinfo.py``; mypyc reads ``mypy
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import shutil
@@ -15,19 +14,19 @@ import sys
 import sysconfig
 import warnings
 from pathlib import Path
+from typing import Any
 
 from setuptools import setup
 
 HERE = Path(__file__).resolve().parent
 
 
-def _compiled_modules() -> tuple[str, ...]:
-    namespace: dict[str, object] = {}
+def _buildinfo() -> dict[str, Any]:
+    """roadest_can/buildinfo.py run on its own (it imports only the standard library)."""
+    namespace: dict[str, Any] = {}
     source = (HERE / "roadest_can" / "buildinfo.py").read_text()
     exec(compile(source, "roadest_can/buildinfo.py", "exec"), namespace)  # noqa: S102 - own file
-    modules = namespace["COMPILED_MODULES"]
-    assert isinstance(modules, tuple)
-    return modules
+    return namespace
 
 
 def _can_compile() -> tuple[bool, str]:
@@ -54,14 +53,14 @@ def _ext_modules() -> list:
         return []
     from mypyc.build import mypycify
 
-    modules = _compiled_modules()
+    info = _buildinfo()
+    modules = info["COMPILED_MODULES"]
     paths = [str(Path(*name.split(".")).with_suffix(".py")) for name in modules]
     # what was compiled, for roadest_can.buildinfo.stale_extensions
     digests = {
-        name: hashlib.sha256((HERE / path).read_bytes()).hexdigest()
-        for name, path in zip(modules, paths, strict=True)
+        name: info["source_digest"](HERE / path) for name, path in zip(modules, paths, strict=True)
     }
-    (HERE / "roadest_can" / "_compiled_sources.json").write_text(json.dumps(digests, indent=1))
+    (HERE / "roadest_can" / info["MANIFEST"]).write_text(json.dumps(digests, indent=1))
     return mypycify(
         ["--config-file", "mypyc.ini", "--no-site-packages", *paths],
         opt_level="3",

@@ -250,6 +250,21 @@ def propagate_augmented(
     return (v, w, z), P_new, g1
 
 
+def joseph_omega_update3(P: Sym3, S: float, k: Vec3) -> Sym3:
+    """:func:`joseph_omega_update4` for the 3-state covariance."""
+    p00, p01, p02, p11, p12, p22 = P
+    a0, a1, a2 = p01, p11, p12
+    k0, k1, k2 = k
+    return (
+        p00 - 2.0 * k0 * a0 + S * k0 * k0,
+        p01 - k0 * a1 - a0 * k1 + S * k0 * k1,
+        p02 - k0 * a2 - a0 * k2 + S * k0 * k2,
+        p11 - 2.0 * k1 * a1 + S * k1 * k1,
+        p12 - k1 * a2 - a1 * k2 + S * k1 * k2,
+        p22 - 2.0 * k2 * a2 + S * k2 * k2,
+    )
+
+
 def joseph_omega_update4(P: Sym4, S: float, k: tuple[float, float, float, float]) -> Sym4:
     """Joseph-form update of a 4-state covariance measured through omega (``H = e_1``).
 

@@ -69,6 +69,7 @@ from roadest_can.estimators.discretise import (
     Vec3,
     is_covariance,
     is_covariance4,
+    joseph_omega_update3,
     joseph_omega_update4,
     propagate,
     propagate_augmented,
@@ -168,22 +169,13 @@ class PiEkf:
             self._update_joint(t, y)
             return
         v, w, z = self._x
-        p00, p01, p02, p11, p12, p22 = self._P
+        _, p01, _, p11, p12, _ = self._P
         s0, s1, s2 = self._W
         e = y - w
         S = p11 + self.noise_variance
         k0, k1, k2 = p01 / S, p11 / S, p12 / S
-        # Joseph form (I-KH)P(I-KH)^T + K R K^T with H = [0,1,0], a = P H^T:
-        # P - K a^T - a K^T + S K K^T; written out it keeps P symmetric and PSD.
-        a0, a1, a2 = p01, p11, p12
-        P = (
-            p00 - 2.0 * k0 * a0 + S * k0 * k0,
-            p01 - k0 * a1 - a0 * k1 + S * k0 * k1,
-            p02 - k0 * a2 - a0 * k2 + S * k0 * k2,
-            p11 - 2.0 * k1 * a1 + S * k1 * k1,
-            p12 - k1 * a2 - a1 * k2 + S * k1 * k2,
-            p22 - 2.0 * k2 * a2 + S * k2 * k2,
-        )
+        # Joseph form (I-KH)P(I-KH)^T + K R K^T with H = [0,1,0]: symmetric and PSD
+        P = joseph_omega_update3(self._P, S, (k0, k1, k2))
         w_post = w + k1 * e
         if self._u < 0.0 and w_post < 0.0:
             w_post = 0.0  # a brake cannot turn the wheel backwards (discretise: brake lock)
