@@ -5,9 +5,12 @@ sender thread plays the paper scenario's WheelSpeed and WheelTorque frames at 1 
 input) on absolute deadlines, plus foreign frames when asked; a listener bus records what the
 gateway sends. Measured:
 
-* CPU share of one core: CPU time of the gateway's own two threads (loop and bus receive), read
-  from their thread CPU clocks, over the wall time of the run (the sender is not counted); and,
-  as the floor, the share of a thread that only waits on the same 1 kHz deadlines;
+* CPU share of one core: CPU time of the gateway's own two threads (the loop, and the bus link's
+  thread: it only opens the bus when the loop reads it, ``bus.receive: loop``, the default; it
+  reads every frame in ``thread`` mode), read from their thread CPU clocks, over the wall time of
+  the run (the sender is not counted); the main run is repeated and each run reported, in both
+  receive modes; and, as the floor, the share of a thread that only waits on the same 1 kHz
+  deadlines;
 * loop lateness p50/p99/max from the scheduler's ``LatenessStats``;
 * WheelSpeed -> next RoadEstimate latency (send times on the virtual bus), and the age of the
   newest WheelSpeed when a RoadEstimate goes out;
@@ -98,12 +101,14 @@ class _Sender(threading.Thread):
         self.bus.shutdown()
 
 
-def run_once(duration_s: float, foreign_hz: float, listen: bool, tag: str) -> dict[str, Any]:
+def run_once(
+    duration_s: float, foreign_hz: float, listen: bool, tag: str, receive: str = "loop"
+) -> dict[str, Any]:
     channel = f"bench-{tag}-{time.monotonic_ns()}"
     base = load_gateway_config()
     config = dataclasses.replace(
         base,
-        bus=dataclasses.replace(base.bus, interface="virtual", channel=channel),
+        bus=dataclasses.replace(base.bus, interface="virtual", channel=channel, receive=receive),
         loop=dataclasses.replace(base.loop, stats_interval_s=0.0),
         state=dataclasses.replace(base.state, file=None,
                                   status_file=str(OUT_DIR / f"live-status-{tag}.json")),
@@ -115,8 +120,8 @@ def run_once(duration_s: float, foreign_hz: float, listen: bool, tag: str) -> di
     deadline = time.monotonic() + 5.0
     while (daemon.link is None or not daemon.link.wait_open(0.01)) and time.monotonic() < deadline:
         time.sleep(0.01)
-    assert daemon.link is not None and daemon.link.rx_thread is not None
-    rx = daemon.link.rx_thread
+    assert daemon.link is not None and daemon.link.thread is not None
+    rx = daemon.link.thread
     sender = _Sender(channel, duration_s, foreign_hz)
     loop0, rx0 = _thread_cpu_s(loop), _thread_cpu_s(rx)
     wall0 = time.monotonic()
@@ -133,6 +138,7 @@ def run_once(duration_s: float, foreign_hz: float, listen: bool, tag: str) -> di
     daemon.stop_requested.set()
     loop.join(5.0)
     result: dict[str, Any] = {
+        "receive": receive,
         "duration_s": duration_s,
         "input_hz_sent": sender.sent_inputs / sender.elapsed_s,
         "foreign_hz_sent": sender.sent_foreign / sender.elapsed_s,
@@ -144,7 +150,7 @@ def run_once(duration_s: float, foreign_hz: float, listen: bool, tag: str) -> di
         "no_drop": counters["overflow"] == 0 and accepted == sender.sent_inputs,
         "cpu_share_of_one_core": (cpu1 - cpu0) / (wall1 - wall0),
         "cpu_share_loop_thread": (loop1 - loop0) / (wall1 - wall0),
-        "cpu_share_receive_thread": (rx1 - rx0) / (wall1 - wall0),
+        "cpu_share_link_thread": (rx1 - rx0) / (wall1 - wall0),
     }
     if lateness is not None:
         result["lateness_us"] = {"p50": lateness.p50_s * 1e6, "p99": lateness.p99_s * 1e6,

@@ -5,7 +5,8 @@ bus:
   interface: socketcan        # python-can interface: socketcan on a vehicle, virtual in tests
   channel: vcan0              # can0 on a vehicle; --bus socketcan:can0 overrides
   fd: false                   # open the socket CAN FD capable
-  receive_queue: 8192         # frames buffered between the receive thread and the loop
+  receive: loop               # the loop reads the bus each tick; thread: a receive thread
+  receive_queue: 8192         # loop: most frames read a tick; thread: frames it buffers
   reconnect_initial_s: 0.1    # backoff when the bus goes away, doubling up to:
   reconnect_max_s: 5.0
 

@@ -1,9 +1,20 @@
-"""The gateway's connection to its CAN bus: a receive thread, a bounded queue, reconnects.
+"""The gateway's connection to its CAN bus: frames in and out, reconnects; the loop never blocks.
 
-The estimator loop never blocks on the bus: a background thread reads frames into a bounded
-queue (overflow is counted, the oldest frames are kept), and sending never waits. When the bus
-goes away (interface down, bus-off, ENOBUFS, the adapter unplugged) the failure is counted and
-logged, and the thread reopens the bus with exponential backoff until it returns.
+Two ways to receive (``bus.receive``):
+
+* ``loop`` (the default): the estimator loop reads the bus itself once per tick, without waiting
+  (``recv(timeout=0)`` until the bus has nothing more, at most ``receive_queue`` frames a tick),
+  so frames wait between ticks in the kernel's socket buffer and nothing wakes up per frame. A
+  background thread only opens the bus and reopens it after a failure.
+* ``thread``: a background thread reads every frame as it arrives into a bounded queue (overflow
+  is counted, the oldest frames are kept) that the loop drains each tick: for loops slow enough
+  that a socket buffer could not hold a tick's frames.
+
+A non-blocking read ends at the first frame python-can filters out in software, so in ``loop``
+mode the gate's id filters go to the bus only where they are applied below Python (SocketCAN's
+kernel filters); elsewhere the gate ignores (and counts) the ids it does not know. Sending never
+waits. When the bus goes away (interface down, bus-off, ENOBUFS, the adapter unplugged) the
+failure is counted and logged, and the bus is reopened with exponential backoff until it returns.
 """
 
 from __future__ import annotations
@@ -23,11 +34,14 @@ from roadest_can.protocol.ratelimit import RateLimitedLog
 
 log = logging.getLogger(__name__)
 
+#: python-can interfaces whose id filters are applied below Python (SocketCAN: in the kernel)
+KERNEL_FILTERED_INTERFACES = frozenset({"socketcan"})
+
 
 @dataclass
 class BusCounters:
     received: int = 0
-    overflow: int = 0  #: frames dropped because the queue was full
+    overflow: int = 0  #: frames dropped because the receive queue was full (``thread`` mode)
     sent: int = 0
     send_errors: int = 0
     receive_errors: int = 0
@@ -36,7 +50,7 @@ class BusCounters:
 
 
 class BusLink:
-    """``can.Bus`` built from config, read by a thread into a bounded queue."""
+    """``can.Bus`` built from config; read by the loop (``drain``) or by a thread into a queue."""
 
     def __init__(
         self,
@@ -49,20 +63,25 @@ class BusLink:
         self.config = config
         self.can_filters = list(can_filters) if can_filters is not None else None
         self._open_bus = open_bus or self.open_bus
+        self._read_in_loop = config.receive == "loop"
         self.counters = BusCounters()
         self._queue: deque[can.Message] = deque()
         self._lock = threading.Lock()
         self._stop = threading.Event()
+        self._failed = threading.Event()  #: the loop's read failed: the thread reopens the bus
         self._bus: can.BusABC | None = None
         self._opened = threading.Event()
         self._healthy = False
-        self.rx_thread: threading.Thread | None = None  #: the receive thread, once started
+        self._backoff_s = config.reconnect_initial_s
+        #: the link's thread (it opens the bus, and in ``thread`` mode reads it), once started
+        self.thread: threading.Thread | None = None
         self._warn = RateLimitedLog(log, 5.0)
 
     # -- lifecycle -------------------------------------------------------------------------------
     def start(self) -> None:
-        self.rx_thread = threading.Thread(target=self._run, name="can-rx", daemon=True)
-        self.rx_thread.start()
+        name = "can-open" if self._read_in_loop else "can-rx"
+        self.thread = threading.Thread(target=self._run, name=name, daemon=True)
+        self.thread.start()
 
     def wait_open(self, timeout_s: float) -> bool:
         """True once the bus has been opened at least once."""
@@ -70,8 +89,9 @@ class BusLink:
 
     def stop(self, timeout_s: float = 2.0) -> None:
         self._stop.set()
-        if self.rx_thread is not None:
-            self.rx_thread.join(timeout_s)
+        self._failed.set()  # wakes the thread at once
+        if self.thread is not None:
+            self.thread.join(timeout_s)
         self._close()
 
     @property
@@ -81,7 +101,9 @@ class BusLink:
 
     # -- data ------------------------------------------------------------------------------------
     def drain(self) -> list[can.Message]:
-        """All frames received since the last call, oldest first."""
+        """The frames received since the last call, oldest first (read now in ``loop`` mode)."""
+        if self._read_in_loop:
+            return self._read_waiting()
         with self._lock:
             frames = list(self._queue)
             self._queue.clear()
@@ -105,9 +127,33 @@ class BusLink:
         self.counters.sent += 1
         return True
 
+    def _read_waiting(self) -> list[can.Message]:
+        """``loop`` mode: what the bus holds now, without waiting, at most ``receive_queue``
+        frames (the rest stay queued in the bus for the next tick)."""
+        bus = self._bus
+        frames: list[can.Message] = []
+        if bus is None:
+            return frames
+        try:
+            for _ in range(self.config.receive_queue):
+                msg = bus.recv(timeout=0)
+                if msg is None:
+                    break
+                frames.append(msg)
+        except (can.CanError, OSError, ValueError) as exc:
+            self._receive_failed(exc)
+            self._close()
+            self._failed.set()
+        else:
+            if frames:  # as in ``thread`` mode: a received frame says the bus works
+                self._healthy = True
+                self._backoff_s = self.config.reconnect_initial_s
+        self.counters.received += len(frames)
+        return frames
+
     # -- thread ----------------------------------------------------------------------------------
     def open_bus(self) -> can.BusABC:
-        """The ``can.Bus`` of the config, with the gate's filters."""
+        """The ``can.Bus`` of the config, with the gate's filters where they apply."""
         kwargs: dict[str, Any] = {
             "interface": self.config.interface,
             "channel": self.config.channel,
@@ -116,7 +162,9 @@ class BusLink:
         }
         if self.config.bitrate is not None:
             kwargs["bitrate"] = self.config.bitrate
-        if self.can_filters is not None:
+        if self.can_filters is not None and (
+            not self._read_in_loop or self.config.interface in KERNEL_FILTERED_INTERFACES
+        ):
             kwargs["can_filters"] = self.can_filters
         return can.Bus(**kwargs)
 
@@ -129,45 +177,60 @@ class BusLink:
             except (can.CanError, OSError) as exc:  # already gone
                 log.debug("closing bus: %s", exc)
 
+    def _receive_failed(self, exc: Exception) -> None:
+        self.counters.receive_errors += 1
+        self._warn.warning(
+            "recv", time.monotonic(), "CAN receive failed (%s), reopening the bus", exc
+        )
+
+    def _back_off(self) -> None:
+        self._stop.wait(self._backoff_s)
+        self._backoff_s = min(self._backoff_s * 2, self.config.reconnect_max_s)
+
+    def _open(self) -> bool:
+        try:
+            self._bus = self._open_bus()
+        except (can.CanError, OSError, ValueError) as exc:
+            self.counters.open_failures += 1
+            self._warn.warning(
+                "open",
+                time.monotonic(),
+                "cannot open CAN bus %s:%s (%s), retrying in %.1f s",
+                self.config.interface,
+                self.config.channel,
+                exc,
+                self._backoff_s,
+            )
+            self._back_off()
+            return False
+        self.counters.opens += 1
+        self._healthy = True
+        self._opened.set()
+        log.info("CAN bus %s:%s open", self.config.interface, self.config.channel)
+        return True
+
     def _run(self) -> None:
-        backoff = self.config.reconnect_initial_s
         capacity = self.config.receive_queue
         while not self._stop.is_set():
-            if self._bus is None:
-                try:
-                    self._bus = self._open_bus()
-                except (can.CanError, OSError, ValueError) as exc:
-                    self.counters.open_failures += 1
-                    self._warn.warning(
-                        "open",
-                        time.monotonic(),
-                        "cannot open CAN bus %s:%s (%s), retrying in %.1f s",
-                        self.config.interface,
-                        self.config.channel,
-                        exc,
-                        backoff,
-                    )
-                    self._stop.wait(backoff)
-                    backoff = min(backoff * 2, self.config.reconnect_max_s)
-                    continue
-                self.counters.opens += 1
-                self._healthy = True
-                self._opened.set()
-                log.info("CAN bus %s:%s open", self.config.interface, self.config.channel)
+            if self._bus is None and not self._open():
+                continue
+            if self._read_in_loop:  # the loop reads; wait for it to find the bus broken
+                if self._failed.wait(1.0) and not self._stop.is_set():
+                    self._failed.clear()
+                    self._back_off()
+                continue
+            bus = self._bus
+            assert bus is not None
             try:
-                msg = self._bus.recv(timeout=0.1)
+                msg = bus.recv(timeout=0.1)
             except (can.CanError, OSError, ValueError) as exc:
-                self.counters.receive_errors += 1
-                self._warn.warning(
-                    "recv", time.monotonic(), "CAN receive failed (%s), reopening the bus", exc
-                )
+                self._receive_failed(exc)
                 self._close()
-                self._stop.wait(backoff)
-                backoff = min(backoff * 2, self.config.reconnect_max_s)
+                self._back_off()
                 continue
             if msg is None:
                 continue
-            backoff = self.config.reconnect_initial_s
+            self._backoff_s = self.config.reconnect_initial_s
             self._healthy = True
             self.counters.received += 1
             with self._lock:

@@ -17,6 +17,9 @@ from roadest_can.resources import config_path
 from roadest_can.systemd.status_file import status_path
 from roadest_can.typed_config import build, load_yaml
 
+#: how the gateway receives (``BusConfig.receive``)
+RECEIVE_MODES = ("loop", "thread")
+
 
 @dataclass(frozen=True)
 class BusConfig:
@@ -24,12 +27,21 @@ class BusConfig:
     channel: str = "vcan0"
     fd: bool = False  #: open the bus CAN FD capable (our frames stay classic unless outputs.fd)
     bitrate: int | None = None  #: only for interfaces that set it themselves (not socketcan)
-    receive_queue: int = 8192  #: frames buffered between the receive thread and the loop
+    #: ``loop``: the estimator loop reads the bus each tick; ``thread``: a receive thread reads
+    #: every frame into a queue the loop drains (gateway/buslink.py)
+    receive: str = "loop"
+    #: ``loop``: most frames read in one tick (the rest wait in the bus for the next);
+    #: ``thread``: frames buffered between the receive thread and the loop
+    receive_queue: int = 8192
     send_timeout_s: float = 0.0  #: never wait for the bus when sending
     reconnect_initial_s: float = 0.1
     reconnect_max_s: float = 5.0
 
     def __post_init__(self) -> None:
+        if self.receive not in RECEIVE_MODES:
+            raise ConfigError(
+                "gateway config", "bus.receive", f"must be one of {', '.join(RECEIVE_MODES)}"
+            )
         if self.receive_queue < 16:
             raise ConfigError("gateway config", "bus.receive_queue", "must be >= 16")
         if not 0 < self.reconnect_initial_s <= self.reconnect_max_s:

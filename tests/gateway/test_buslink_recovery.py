@@ -1,8 +1,9 @@
-"""The bus going away and coming back: the link counts it, reopens with backoff, recovers.
+"""The bus link: receiving in both modes, and the bus going away and coming back (the link counts
+it, reopens with backoff, recovers).
 
 python-can's virtual bus cannot fail, so a thin wrapper makes it: while ``down`` is set, opening
 raises and so do recv and send (as SocketCAN does with ENETDOWN when the interface goes down).
-The real-interface version of this test runs on vcan in tests/vcan.
+The real-interface version of these tests runs on vcan in tests/vcan.
 """
 
 from __future__ import annotations
@@ -13,12 +14,14 @@ import time
 import can
 import pytest
 
+from roadest_can.errors import ConfigError
 from roadest_can.gateway.buslink import BusLink
-from roadest_can.gateway.config import BusConfig
+from roadest_can.gateway.config import RECEIVE_MODES, BusConfig
 
 
 class FlakyBus:
     down = False
+    refuse_send = False  #: only sending fails (a full transmit queue)
 
     def __init__(self, channel: str) -> None:
         if FlakyBus.down:
@@ -31,7 +34,7 @@ class FlakyBus:
         return self.inner.recv(timeout)
 
     def send(self, msg: can.Message, timeout: float | None = None) -> None:
-        if FlakyBus.down:
+        if FlakyBus.down or FlakyBus.refuse_send:
             raise can.CanOperationError("Network is down", error_code=100)
         self.inner.send(msg, timeout)
 
@@ -48,31 +51,44 @@ def wait_for(condition, timeout_s: float = 5.0) -> bool:
     return False
 
 
-@pytest.fixture
-def link():
-    FlakyBus.down = False
+class Received:
+    """What the loop would have drained from ``link`` so far."""
+
+    def __init__(self, link: BusLink) -> None:
+        self.link = link
+        self.frames: list[can.Message] = []
+
+    def count(self) -> int:
+        self.frames += self.link.drain()
+        return len(self.frames)
+
+
+@pytest.fixture(params=RECEIVE_MODES)
+def link(request):
+    FlakyBus.down = FlakyBus.refuse_send = False
     config = dataclasses.replace(
         BusConfig(), interface="virtual", channel="flaky", reconnect_initial_s=0.02,
-        reconnect_max_s=0.1,
+        reconnect_max_s=0.1, receive=request.param,
     )  # fmt: skip
     link = BusLink(config, None, open_bus=lambda: FlakyBus(config.channel))
     link.start()
     assert link.wait_open(5.0)
     yield link
     link.stop()
-    FlakyBus.down = False
+    FlakyBus.down = FlakyBus.refuse_send = False
 
 
 def test_link_survives_the_bus_going_down_and_recovers(link):
     peer = can.Bus(interface="virtual", channel="flaky")
+    received = Received(link)
     try:
         msg = can.Message(arbitration_id=0x100, is_extended_id=False, data=b"\x01" * 5)
         peer.send(msg)
-        assert wait_for(lambda: link.counters.received == 1)
-        assert link.healthy
+        assert wait_for(lambda: received.count() == 1)
+        assert link.healthy and link.counters.received == 1
 
         FlakyBus.down = True
-        assert wait_for(lambda: not link.healthy)
+        assert wait_for(lambda: received.count() == 1 and not link.healthy)  # drain: no raise
         assert not link.send(msg)  # refused, counted, no exception
         assert wait_for(lambda: link.counters.open_failures >= 2)  # retrying with backoff
         assert link.counters.receive_errors >= 1
@@ -81,21 +97,91 @@ def test_link_survives_the_bus_going_down_and_recovers(link):
         FlakyBus.down = False
         assert wait_for(lambda: link.healthy and link.counters.opens >= 2)
         peer.send(msg)
-        assert wait_for(lambda: link.counters.received == 2)
+        assert wait_for(lambda: received.count() == 2)
         assert link.send(msg)
-        assert len(link.drain()) == 2
+        assert link.counters.received == 2
     finally:
         peer.shutdown()
 
 
-def test_receive_queue_is_bounded_and_counts_overflow():
-    config = dataclasses.replace(BusConfig(), interface="virtual", channel="bounded",
-                                 receive_queue=16)  # fmt: skip
-    link = BusLink(config, None)
+def test_a_failed_send_shows_until_a_frame_arrives(link):
+    """A refused send marks the bus unhealthy; reading an empty bus does not hide it."""
+    peer = can.Bus(interface="virtual", channel="flaky")
+    received = Received(link)
+    msg = can.Message(arbitration_id=0x100, is_extended_id=False, data=b"\x01" * 5)
+    try:
+        FlakyBus.refuse_send = True
+        assert not link.send(msg)
+        FlakyBus.refuse_send = False
+        assert received.count() == 0
+        assert not link.healthy
+        peer.send(msg)
+        assert wait_for(lambda: received.count() == 1)
+        assert link.healthy
+    finally:
+        peer.shutdown()
+
+
+def open_link(channel: str, receive: str, filters=None, receive_queue: int = 8192) -> BusLink:
+    config = dataclasses.replace(BusConfig(), interface="virtual", channel=channel,
+                                 receive=receive, receive_queue=receive_queue)  # fmt: skip
+    link = BusLink(config, filters)
     link.start()
+    assert link.wait_open(5.0)
+    return link
+
+
+def test_the_loop_reads_at_most_receive_queue_frames_a_tick_and_loses_none():
+    link = open_link("per-tick", "loop", receive_queue=16)
+    peer = can.Bus(interface="virtual", channel="per-tick")
+    try:
+        for k in range(100):
+            peer.send(can.Message(arbitration_id=k, is_extended_id=False, data=b""))
+        ticks = [link.drain() for _ in range(8)]
+        assert [len(t) for t in ticks] == [16] * 6 + [4, 0]
+        assert [f.arbitration_id for t in ticks for f in t] == list(range(100))
+        assert link.counters.received == 100 and link.counters.overflow == 0
+        assert link.thread is not None and link.thread.name == "can-open"
+    finally:
+        peer.shutdown()
+        link.stop()
+
+
+@pytest.mark.parametrize(
+    ("receive", "expected_ids"),
+    [("loop", [0x555, 0x100, 0x555, 0x101]), ("thread", [0x100, 0x101])],
+)
+def test_id_filters_go_to_the_bus_only_where_a_nonblocking_read_survives_them(
+    receive, expected_ids
+):
+    """python-can filters the virtual bus in Python, and ``recv(timeout=0)`` returns None at the
+    first frame it filters out: in ``loop`` mode the gate does the filtering instead, so a foreign
+    frame does not end the tick's read and strand the frames behind it."""
+    filters = [{"can_id": 0x100, "can_mask": 0x7FF}, {"can_id": 0x101, "can_mask": 0x7FF}]
+    link = open_link(f"filters-{receive}", receive, filters)
+    peer = can.Bus(interface="virtual", channel=f"filters-{receive}")
+    received = Received(link)
+    try:
+        for can_id in (0x555, 0x100, 0x555, 0x101):
+            peer.send(can.Message(arbitration_id=can_id, is_extended_id=False, data=b""))
+        assert wait_for(lambda: received.count() >= len(expected_ids))
+        time.sleep(0.05)
+        received.count()
+        assert [f.arbitration_id for f in received.frames] == expected_ids
+    finally:
+        peer.shutdown()
+        link.stop()
+
+
+def test_receive_mode_is_checked():
+    with pytest.raises(ConfigError, match="bus.receive"):
+        BusConfig(receive="poll")
+
+
+def test_receive_queue_is_bounded_and_counts_overflow():
+    link = open_link("bounded", "thread", receive_queue=16)
     peer = can.Bus(interface="virtual", channel="bounded")
     try:
-        assert link.wait_open(5.0)
         for k in range(100):
             peer.send(can.Message(arbitration_id=k, is_extended_id=False, data=b""))
         assert wait_for(lambda: link.counters.received == 100)
