@@ -222,14 +222,44 @@ def core_work_per_tick() -> dict[str, float]:
     return {"ticks": ticks, "cpu_us_per_tick": 1e6 * (time.thread_time() - cpu0) / ticks}
 
 
+def _median_run(runs: list[dict[str, Any]]) -> dict[str, Any]:
+    """The run of median CPU share (the upper median of an even count)."""
+    ordered = sorted(runs, key=lambda r: r["cpu_share_of_one_core"])
+    return ordered[len(ordered) // 2]
+
+
+def _spread(runs: list[dict[str, Any]]) -> dict[str, Any]:
+    cpu = [r["cpu_share_of_one_core"] for r in runs]
+    p99 = [r["lateness_us"]["p99"] for r in runs]
+    return {
+        "runs": len(runs),
+        "cpu_share_each": cpu,
+        "cpu_share_median": float(np.median(cpu)),
+        "cpu_share_min": min(cpu),
+        "cpu_share_max": max(cpu),
+        "runs_cpu_share_at_most_0.10": sum(c <= 0.10 for c in cpu),
+        "lateness_p99_us_each": p99,
+        "lateness_p99_us_median": float(np.median(p99)),
+        "runs_lateness_p99_under_200_us": sum(p < 200.0 for p in p99),
+    }
+
+
 def run(quick: bool) -> dict[str, Any]:
     OUT_DIR.mkdir(parents=True, exist_ok=True)
     idle = idle_loop(1.0 if quick else 5.0)
     work = core_work_per_tick()
-    main = run_once(2.0 if quick else 10.0, 0.0, listen=True, tag="main")
+    # the main run, repeated, each receive mode in turn so that the machine's drift meets both
+    pairs, duration = (1, 2.0) if quick else (5, 6.0)
+    runs: dict[str, list[dict[str, Any]]] = {"loop": [], "thread": []}
+    for k in range(pairs):
+        for receive in ("loop", "thread"):
+            tag = f"main-{receive}-{k}"
+            runs[receive].append(run_once(duration, 0.0, listen=True, tag=tag, receive=receive))
+    main = _median_run(runs["loop"])
     rates = (4000.0,) if quick else (2000.0, 4000.0, 6000.0, 8000.0, 12000.0, 16000.0)
     steps = [run_once(1.0 if quick else 3.0, hz, listen=False, tag=f"f{int(hz)}") for hz in rates]
     absorbed = max((s["total_hz_sent"] for s in steps if s["no_drop"]), default=None)
+    spread = {receive: _spread(mode_runs) for receive, mode_runs in runs.items()}
     return {
         "bus": "python-can virtual (in-process)",
         "native_vcan": "not measured here: no SocketCAN on this machine "
@@ -237,12 +267,15 @@ def run(quick: bool) -> dict[str, Any]:
         "idle_1khz_loop": idle,
         "core_work_per_tick": work,
         "main": main,
+        "main_runs": spread,
+        "main_thread_mode": _median_run(runs["thread"]),
         "foreign_load_steps": steps,
         "max_total_rate_absorbed_hz": absorbed,
         "memory_kb": _rss_kb(),
         "targets": {
-            "cpu_share <= 0.10": main["cpu_share_of_one_core"] <= 0.10,
-            "lateness p99 < 200 us": main.get("lateness_us", {}).get("p99", 1e9) < 200.0,
+            "cpu_share <= 0.10 (median run)": spread["loop"]["cpu_share_median"] <= 0.10,
+            "lateness p99 < 200 us (median run)": spread["loop"]["lateness_p99_us_median"]
+            < 200.0,
             "absorbed > 8000 frames/s": absorbed is not None and absorbed > 8000.0,
         },
     }

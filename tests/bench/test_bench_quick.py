@@ -49,8 +49,13 @@ def test_quick_benchmark_runs_and_checks_agree(tmp_path: Path) -> None:
     assert replay["compiled_vs_interpreted"]["compiled_modules"] == (
         0 if os.environ.get("ROADEST_CAN_COMPILE") == "0" else len(COMPILED_MODULES)
     )
-    main = sections["live"]["main"]
+    live = sections["live"]
+    main = live["main"]
     assert main["inputs_accepted"] > 0 and "lateness_us" in main and "latency_ms" in main
+    assert main["receive"] == "loop" and live["main_thread_mode"]["receive"] == "thread"
+    for spread in live["main_runs"].values():
+        assert spread["runs"] == len(spread["cpu_share_each"]) >= 1
+    assert live["main_thread_mode"]["no_drop"] and main["no_drop"]
     idle = sections["live"]["idle_1khz_loop"]
     assert 0.0 < idle["cpu_share_of_one_core"] < 1.0 and idle["lateness_p99_us"] > 0.0
     work = sections["live"]["core_work_per_tick"]
