@@ -42,6 +42,7 @@ from roadest_can.gateway.daemon import GatewayDaemon
 from roadest_can.gateway.scheduler import DeadlineScheduler, set_timer_slack
 
 ROAD_ESTIMATE_ID = 0x300
+SPEED_PERIOD_S = 0.001
 FOREIGN_ID = 0x555
 
 
@@ -151,6 +152,7 @@ def run_once(
         "cpu_share_of_one_core": (cpu1 - cpu0) / (wall1 - wall0),
         "cpu_share_loop_thread": (loop1 - loop0) / (wall1 - wall0),
         "cpu_share_link_thread": (rx1 - rx0) / (wall1 - wall0),
+        "threads": {"loop": loop.native_id, "link": rx.native_id},  # for perf (profile_live.py)
     }
     if lateness is not None:
         result["lateness_us"] = {"p50": lateness.p50_s * 1e6, "p99": lateness.p99_s * 1e6,
@@ -172,8 +174,10 @@ def _latency(speed_s: np.ndarray, estimate_s: np.ndarray) -> dict[str, float]:
     idx = np.searchsorted(estimate_s, speed_s, side="left")
     ok = idx < len(estimate_s)
     to_next = estimate_s[idx[ok]] - speed_s[ok]
-    j = np.searchsorted(speed_s, estimate_s, side="right") - 1
-    age = estimate_s[j >= 0] - speed_s[j[j >= 0]]
+    # the age only while the sender runs (the gateway goes on sending as its inputs go stale)
+    during = estimate_s[estimate_s <= speed_s[-1] + SPEED_PERIOD_S]
+    j = np.searchsorted(speed_s, during, side="right") - 1
+    age = during[j >= 0] - speed_s[j[j >= 0]]
     p = np.percentile
     return {
         "speed_to_next_estimate_p50": float(p(to_next, 50) * 1e3),

@@ -8,7 +8,7 @@ import threading
 
 import pytest
 
-from roadest_can.gateway.scheduler import DeadlineScheduler, set_timer_slack
+from roadest_can.gateway.scheduler import DeadlineScheduler, LatenessStats, set_timer_slack
 
 PR_GET_TIMERSLACK = 30
 
@@ -40,6 +40,20 @@ def test_deadlines_are_absolute_and_overruns_skip_ahead() -> None:
     stats = sched.stats.summary()
     assert (stats.ticks, stats.overruns) == (3, 1)
     assert stats.max_s == pytest.approx(0.0025)
+
+
+def test_lateness_percentiles_cover_the_last_window_only() -> None:
+    stats = LatenessStats(window=4)
+    assert stats.summary().p99_s == 0.0
+    for late_ms in (1.0, 3.0):
+        stats.record(late_ms * 1e-3, overrun=False)
+    assert stats.summary().p50_s == pytest.approx(2e-3)  # a part-filled window: its values only
+    for late_ms in (9.0, 4.0, 5.0, 6.0, 7.0):  # wraps: 1, 3 and 9 leave the window
+        stats.record(late_ms * 1e-3, overrun=late_ms > 8)
+    summary = stats.summary()
+    assert summary.p50_s == pytest.approx(5.5e-3)
+    assert summary.p99_s == pytest.approx(6.97e-3)
+    assert (summary.ticks, summary.overruns, summary.max_s) == (7, 1, pytest.approx(9e-3))
 
 
 def test_a_stop_request_ends_a_long_wait() -> None:
