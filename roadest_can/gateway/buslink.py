@@ -19,6 +19,7 @@ failure is counted and logged, and the bus is reopened with exponential backoff 
 
 from __future__ import annotations
 
+import errno
 import logging
 import threading
 import time
@@ -36,6 +37,17 @@ log = logging.getLogger(__name__)
 
 #: python-can interfaces whose id filters are applied below Python (SocketCAN: in the kernel)
 KERNEL_FILTERED_INTERFACES = frozenset({"socketcan"})
+#: errors of a send that mean the interface is down or gone, not just busy (ENOBUFS)
+LINK_GONE_ERRNOS = frozenset({errno.ENETDOWN, errno.ENODEV, errno.ENXIO})
+
+
+def _error_number(exc: Exception) -> int | None:
+    """The errno behind a python-can error (``error_code``) or an ``OSError``."""
+    if isinstance(exc, can.CanError):
+        return exc.error_code
+    if isinstance(exc, OSError):
+        return exc.errno
+    return None
 
 
 @dataclass
@@ -120,9 +132,16 @@ class BusLink:
         except (can.CanError, OSError) as exc:
             self.counters.send_errors += 1
             self._healthy = False
+            # The kernel reports a link going down once, to whichever call comes first; in
+            # ``loop`` mode that may be this send, and then no receive would ever fail.
+            gone = self._read_in_loop and _error_number(exc) in LINK_GONE_ERRNOS
             self._warn.warning(
-                "send", time.monotonic(), "CAN send failed (%s): %s", type(exc).__name__, exc
-            )
+                "send", time.monotonic(), "CAN send failed (%s): %s%s", type(exc).__name__, exc,
+                "; reopening the bus" if gone else "",
+            )  # fmt: skip
+            if gone:
+                self._close()
+                self._failed.set()
             return False
         self.counters.sent += 1
         return True

@@ -9,6 +9,8 @@ The real-interface version of these tests runs on vcan in tests/vcan.
 from __future__ import annotations
 
 import dataclasses
+import errno
+import os
 import time
 
 import can
@@ -21,7 +23,7 @@ from roadest_can.gateway.config import RECEIVE_MODES, BusConfig
 
 class FlakyBus:
     down = False
-    refuse_send = False  #: only sending fails (a full transmit queue)
+    refuse_send = 0  #: only sending fails, with this errno (ENOBUFS: a full transmit queue)
 
     def __init__(self, channel: str) -> None:
         if FlakyBus.down:
@@ -30,12 +32,14 @@ class FlakyBus:
 
     def recv(self, timeout: float) -> can.Message | None:
         if FlakyBus.down:
-            raise can.CanOperationError("Network is down", error_code=100)
+            raise can.CanOperationError("Network is down", error_code=errno.ENETDOWN)
         return self.inner.recv(timeout)
 
     def send(self, msg: can.Message, timeout: float | None = None) -> None:
-        if FlakyBus.down or FlakyBus.refuse_send:
-            raise can.CanOperationError("Network is down", error_code=100)
+        if FlakyBus.down:
+            raise can.CanOperationError("Network is down", error_code=errno.ENETDOWN)
+        if FlakyBus.refuse_send:
+            raise can.CanOperationError(os.strerror(FlakyBus.refuse_send), FlakyBus.refuse_send)
         self.inner.send(msg, timeout)
 
     def shutdown(self) -> None:
@@ -65,7 +69,7 @@ class Received:
 
 @pytest.fixture(params=RECEIVE_MODES)
 def link(request):
-    FlakyBus.down = FlakyBus.refuse_send = False
+    FlakyBus.down, FlakyBus.refuse_send = False, 0
     config = dataclasses.replace(
         BusConfig(), interface="virtual", channel="flaky", reconnect_initial_s=0.02,
         reconnect_max_s=0.1, receive=request.param,
@@ -75,7 +79,7 @@ def link(request):
     assert link.wait_open(5.0)
     yield link
     link.stop()
-    FlakyBus.down = FlakyBus.refuse_send = False
+    FlakyBus.down, FlakyBus.refuse_send = False, 0
 
 
 def test_link_survives_the_bus_going_down_and_recovers(link):
@@ -110,9 +114,9 @@ def test_a_failed_send_shows_until_a_frame_arrives(link):
     received = Received(link)
     msg = can.Message(arbitration_id=0x100, is_extended_id=False, data=b"\x01" * 5)
     try:
-        FlakyBus.refuse_send = True
+        FlakyBus.refuse_send = errno.ENOBUFS
         assert not link.send(msg)
-        FlakyBus.refuse_send = False
+        FlakyBus.refuse_send = 0
         assert received.count() == 0
         assert not link.healthy
         peer.send(msg)
@@ -120,6 +124,19 @@ def test_a_failed_send_shows_until_a_frame_arrives(link):
         assert link.healthy
     finally:
         peer.shutdown()
+
+
+@pytest.mark.parametrize("link", ["loop"], indirect=True)  # a receive thread sees it first
+@pytest.mark.parametrize(("error", "reopened"), [(errno.ENETDOWN, True), (errno.ENOBUFS, False)])
+def test_a_send_that_finds_the_link_gone_reopens_it_in_loop_mode(link, error, reopened):
+    """The kernel reports a link going down once, to the first call on the socket; when that is
+    a send, the loop-read link must still reopen the bus (a busy bus, ENOBUFS, is not gone)."""
+    msg = can.Message(arbitration_id=0x300, is_extended_id=False, data=bytes(8))
+    FlakyBus.refuse_send = error
+    assert not link.send(msg)
+    FlakyBus.refuse_send = 0
+    assert wait_for(lambda: link.counters.opens == 2, timeout_s=1.0) is reopened
+    assert link.send(msg) and link.counters.send_errors == 1
 
 
 def open_link(channel: str, receive: str, filters=None, receive_queue: int = 8192) -> BusLink:

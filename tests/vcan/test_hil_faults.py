@@ -107,7 +107,8 @@ def test_link_down_and_up_mid_run_is_reported_and_recovered(procs, tmp_path, pap
 
     log = gateway.text()
     print(f"HIL link down: status file said {down['detail']!r}; resumed with {resumed}")
-    assert "CAN receive failed" in log, log[-3000:]  # reported in the log
+    # reported in the log: by the receive, or by the send that the kernel told first
+    assert re.search(r"CAN (receive|send) failed .*reopening the bus", log), log[-3000:]
     final = stats_lines(log)[-1]
     assert final["bus"] == "up"
     assert int(final["reopens"]) >= 1  # the bus thread reopened the socket
