@@ -59,7 +59,8 @@ def tally(stacks: list[list[tuple[str, str]]]) -> tuple[collections.Counter[str]
     by_object: collections.Counter[str] = collections.Counter()
     by_function: collections.Counter[str] = collections.Counter()
     for frames in stacks:
-        by_object[frames[0][1]] += 1
+        # perf lists inlined functions as frames of their own, "(inlined)": skip to the object
+        by_object[next((dso for _, dso in frames if dso != "inlined"), "inlined")] += 1
         compiled = {sym[len("CPyDef_"):] for sym, _ in frames if sym.startswith("CPyDef_")}
         by_function.update(compiled)
     return by_object, by_function
