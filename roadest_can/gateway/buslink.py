@@ -108,7 +108,8 @@ class BusLink:
 
     @property
     def healthy(self) -> bool:
-        """The bus is open and its last receive and send worked."""
+        """The bus is open and its last receive and send worked (``loop`` mode: and one of
+        them has, since it was opened)."""
         return self._healthy and self._bus is not None
 
     # -- data ------------------------------------------------------------------------------------
@@ -144,6 +145,7 @@ class BusLink:
                 self._failed.set()
             return False
         self.counters.sent += 1
+        self._healthy = True
         return True
 
     def _read_waiting(self) -> list[can.Message]:
@@ -223,7 +225,9 @@ class BusLink:
             self._back_off()
             return False
         self.counters.opens += 1
-        self._healthy = True
+        # ``loop`` mode reopens while the link may still be down: healthy again only once a
+        # frame comes in or a send goes out, so the status does not flap up at each retry
+        self._healthy = not self._read_in_loop
         self._opened.set()
         log.info("CAN bus %s:%s open", self.config.interface, self.config.channel)
         return True

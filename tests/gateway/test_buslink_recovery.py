@@ -99,16 +99,17 @@ def test_link_survives_the_bus_going_down_and_recovers(link):
         assert link.counters.send_errors >= 1
 
         FlakyBus.down = False
-        assert wait_for(lambda: link.healthy and link.counters.opens >= 2)
+        assert wait_for(lambda: link.counters.opens >= 2)
         peer.send(msg)
         assert wait_for(lambda: received.count() == 2)
+        assert link.healthy
         assert link.send(msg)
         assert link.counters.received == 2
     finally:
         peer.shutdown()
 
 
-def test_a_failed_send_shows_until_a_frame_arrives(link):
+def test_a_failed_send_shows_until_a_frame_or_a_send_goes_through(link):
     """A refused send marks the bus unhealthy; reading an empty bus does not hide it."""
     peer = can.Bus(interface="virtual", channel="flaky")
     received = Received(link)
@@ -122,8 +123,25 @@ def test_a_failed_send_shows_until_a_frame_arrives(link):
         peer.send(msg)
         assert wait_for(lambda: received.count() == 1)
         assert link.healthy
+        FlakyBus.refuse_send = errno.ENOBUFS
+        assert not link.send(msg) and not link.healthy
+        FlakyBus.refuse_send = 0
+        assert link.send(msg) and link.healthy
     finally:
         peer.shutdown()
+
+
+@pytest.mark.parametrize("link", ["loop"], indirect=True)
+def test_a_reopened_link_is_healthy_only_once_a_send_goes_through(link):
+    """While the link is down, the loop-read link reopens the bus at each failed send: the bus
+    opens, but the link must not report healthy until it works (no status flapping)."""
+    msg = can.Message(arbitration_id=0x300, is_extended_id=False, data=bytes(8))
+    FlakyBus.refuse_send = errno.ENETDOWN
+    assert not link.send(msg)
+    assert wait_for(lambda: link.counters.opens == 2)
+    assert not link.healthy
+    FlakyBus.refuse_send = 0
+    assert link.send(msg) and link.healthy
 
 
 @pytest.mark.parametrize("link", ["loop"], indirect=True)  # a receive thread sees it first
@@ -139,6 +157,11 @@ def test_a_send_that_finds_the_link_gone_reopens_it_in_loop_mode(link, error, re
     assert link.send(msg) and link.counters.send_errors == 1
 
 
+def send_ids(peer: can.BusABC, ids) -> None:
+    for can_id in ids:
+        peer.send(can.Message(arbitration_id=can_id, is_extended_id=False, data=b""))
+
+
 def open_link(channel: str, receive: str, filters=None, receive_queue: int = 8192) -> BusLink:
     config = dataclasses.replace(BusConfig(), interface="virtual", channel=channel,
                                  receive=receive, receive_queue=receive_queue)  # fmt: skip
@@ -152,8 +175,7 @@ def test_the_loop_reads_at_most_receive_queue_frames_a_tick_and_loses_none():
     link = open_link("per-tick", "loop", receive_queue=16)
     peer = can.Bus(interface="virtual", channel="per-tick")
     try:
-        for k in range(100):
-            peer.send(can.Message(arbitration_id=k, is_extended_id=False, data=b""))
+        send_ids(peer, range(100))
         ticks = [link.drain() for _ in range(8)]
         assert [len(t) for t in ticks] == [16] * 6 + [4, 0]
         assert [f.arbitration_id for t in ticks for f in t] == list(range(100))
@@ -179,8 +201,7 @@ def test_id_filters_go_to_the_bus_only_where_a_nonblocking_read_survives_them(
     peer = can.Bus(interface="virtual", channel=f"filters-{receive}")
     received = Received(link)
     try:
-        for can_id in (0x555, 0x100, 0x555, 0x101):
-            peer.send(can.Message(arbitration_id=can_id, is_extended_id=False, data=b""))
+        send_ids(peer, (0x555, 0x100, 0x555, 0x101))
         assert wait_for(lambda: received.count() >= len(expected_ids))
         time.sleep(0.05)
         received.count()
@@ -199,8 +220,7 @@ def test_receive_queue_is_bounded_and_counts_overflow():
     link = open_link("bounded", "thread", receive_queue=16)
     peer = can.Bus(interface="virtual", channel="bounded")
     try:
-        for k in range(100):
-            peer.send(can.Message(arbitration_id=k, is_extended_id=False, data=b""))
+        send_ids(peer, range(100))
         assert wait_for(lambda: link.counters.received == 100)
         frames = link.drain()
         assert len(frames) == 16
