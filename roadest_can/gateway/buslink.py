@@ -141,8 +141,7 @@ class BusLink:
                 "; reopening the bus" if gone else "",
             )  # fmt: skip
             if gone:
-                self._close()
-                self._failed.set()
+                self._reopen_later()
             return False
         self.counters.sent += 1
         self._healthy = True
@@ -163,8 +162,7 @@ class BusLink:
                 frames.append(msg)
         except (can.CanError, OSError, ValueError) as exc:
             self._receive_failed(exc)
-            self._close()
-            self._failed.set()
+            self._reopen_later()
         else:
             if frames:  # as in ``thread`` mode: a received frame says the bus works
                 self._healthy = True
@@ -197,6 +195,12 @@ class BusLink:
                 bus.shutdown()
             except (can.CanError, OSError) as exc:  # already gone
                 log.debug("closing bus: %s", exc)
+
+    def _reopen_later(self) -> None:
+        """``loop`` mode: close the bus here, in the loop thread that uses it; the link's thread
+        reopens it after the backoff."""
+        self._close()
+        self._failed.set()
 
     def _receive_failed(self, exc: Exception) -> None:
         self.counters.receive_errors += 1
@@ -233,7 +237,6 @@ class BusLink:
         return True
 
     def _run(self) -> None:
-        capacity = self.config.receive_queue
         while not self._stop.is_set():
             if self._bus is None and not self._open():
                 continue
@@ -257,7 +260,7 @@ class BusLink:
             self._healthy = True
             self.counters.received += 1
             with self._lock:
-                if len(self._queue) >= capacity:
+                if len(self._queue) >= self.config.receive_queue:
                     self.counters.overflow += 1
                 else:
                     self._queue.append(msg)
