@@ -11,6 +11,7 @@ one summary line; ``--json OUT`` also writes the numbers (and the last Estimator
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import logging
 import math
@@ -26,7 +27,7 @@ import can
 
 from roadest_can.canlog import Frame, iter_log
 from roadest_can.errors import BusError, ConfigError, FrameError
-from roadest_can.protocol.codec import decode_frame
+from roadest_can.protocol.codec import STATUS_COUNT_MODULUS, decode_frame
 from roadest_can.protocol.status import Status
 from roadest_can.scoring import Score, ThetaScorer
 
@@ -36,6 +37,7 @@ SIM_TRUTH_ID = 0x7F0
 ROAD_ESTIMATE_ID = 0x300
 ESTIMATOR_STATUS_ID = 0x301
 SCORED_IDS = (SIM_TRUTH_ID, ROAD_ESTIMATE_ID, ESTIMATOR_STATUS_ID)
+COUNTER_MODULUS = 16  #: the E2E Profile 2 counter of our frames
 
 
 @dataclass
@@ -51,6 +53,12 @@ class ScoreCollector:
     last_status: dict[str, float] = field(default_factory=dict)  #: last EstimatorStatus signals
     first_truth_s: float | None = None
     last_truth_s: float | None = None
+    #: (time, ``overruns``) of each EstimatorStatus: the RoadEstimate cycles the gateway skipped
+    status_skips: list[tuple[float, int]] = field(default_factory=list)
+    #: RoadEstimate frames missing between two received ones, by their E2E counter (lost between
+    #: the gateway's send and this receiver: the bus or a full receive queue)
+    estimates_lost: int = 0
+    _estimate_counter: int | None = None
 
     def add(self, frame: can.Message | Frame) -> None:
         if frame.arbitration_id not in SCORED_IDS or frame.is_extended_id:
@@ -70,14 +78,28 @@ class ScoreCollector:
         elif name == "RoadEstimate":
             self.estimate_frames += 1
             self.scorer.add_estimate(t_s, values["theta"])
+            counter = int(values["counter"])
+            if self._estimate_counter is not None:
+                self.estimates_lost += (counter - self._estimate_counter - 1) % COUNTER_MODULUS
+            self._estimate_counter = counter
             self.estimate_status[Status(int(values["status"])).name] += 1
         else:
             self.status_frames += 1
             self.last_status = {k: float(v) for k, v in values.items() if k != "crc"}
+            self.status_skips.append((t_s, int(values["overruns"])))
 
     def score(self) -> Score:
         """ISE of the estimates while the truth was on the bus (not the gateway's idle tail)."""
         return self.scorer.score(self.first_truth_s, self.last_truth_s)
+
+    def estimates_skipped(self) -> int:
+        """RoadEstimate cycles the gateway reported skipped (EstimatorStatus ``overruns``,
+        modulo 256, differences of consecutive frames) between the first and the last
+        EstimatorStatus while the truth was on the bus."""
+        lo = self.first_truth_s if self.first_truth_s is not None else -math.inf
+        hi = self.last_truth_s if self.last_truth_s is not None else math.inf
+        counts = [n for t, n in self.status_skips if lo <= t <= hi]
+        return sum((b - a) % STATUS_COUNT_MODULUS for a, b in itertools.pairwise(counts))
 
     def report(self, source: str) -> dict[str, Any]:
         score = self.score()
@@ -90,6 +112,8 @@ class ScoreCollector:
             "bad_frames": dict(self.bad_frames),
             "estimate_status": dict(self.estimate_status),
             "last_estimator_status": self.last_status,
+            "estimates_skipped_by_gateway": self.estimates_skipped(),
+            "estimates_lost": self.estimates_lost,
             "truth_span_s": (
                 self.last_truth_s - self.first_truth_s
                 if self.first_truth_s is not None and self.last_truth_s is not None
@@ -184,5 +208,6 @@ def summary_line(report: dict[str, Any]) -> str:
         f"final error {fmt(score['final_theta_error'])} over {score['estimates']} estimates "
         f"({score['duration_s']:.1f} s); {report['truth_frames']} SimTruth, "
         f"{report['estimate_frames']} RoadEstimate, {report['status_frames']} EstimatorStatus, "
-        f"bad {sum(report['bad_frames'].values())}"
+        f"bad {sum(report['bad_frames'].values())}; RoadEstimate cycles skipped by the gateway "
+        f"{report['estimates_skipped_by_gateway']}, lost on the way {report['estimates_lost']}"
     )

@@ -41,6 +41,10 @@ log = logging.getLogger(__name__)
 
 #: m/s, floor of the reference speed of the slip ratio (as the plant's)
 SLIP_SPEED_FLOOR_M_S = 1e-3
+#: s; a tick this close before an output's deadline is on it. Tick times are floats of about
+#: 1.7e9 s (wall clock), whose spacing is 2.4e-7 s: grids computed two ways differ by a few of
+#: those. A tenth of the shortest loop period (10 kHz), so it never moves an output a tick early.
+DUE_TOLERANCE_S = 1e-5
 
 
 @dataclass(frozen=True)
@@ -57,6 +61,70 @@ class Estimate:
     slip: float
     innovation: float
     status: Status
+
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        return reduce_dataclass(self)  # compiled: pickle through __init__
+
+
+class OutputSchedule:
+    """The deadlines ``anchor + n*period`` of one periodic output, and what became of each.
+
+    The rule under load: a tick sends the output once if one or more of its deadlines have
+    passed since the last tick; deadlines that passed with no tick of their own (the loop ran
+    late) are not sent late, as a burst of stale frames, but counted in :attr:`skipped`. So
+    every deadline up to the last tick is either sent or skipped:
+    ``sent + skipped == deadlines``, whatever the load. The grid is anchored at the first tick
+    and computed by multiplication (no drift); time going backwards re-anchors it.
+    """
+
+    def __init__(self, period_s: float) -> None:
+        self.period_s = period_s
+        self.sent = 0  #: deadlines sent
+        self.skipped = 0  #: deadlines passed without a tick of their own (not sent)
+        self._anchor_s: float | None = None
+        self._index = 0  # the next deadline is anchor + index * period
+        self._last_tick_s = -math.inf
+
+    def restart(self) -> None:
+        """Anchor the grid at the next tick again (a clock step or a gap in a log: the time
+        between is not time the loop ran late)."""
+        self._anchor_s = None
+
+    def continue_from(self, previous: OutputSchedule) -> None:
+        """Take over ``previous``'s counts, and its grid if the period is the same."""
+        self.sent, self.skipped = previous.sent, previous.skipped
+        if previous.period_s == self.period_s:
+            self._anchor_s, self._index = previous._anchor_s, previous._index
+            self._last_tick_s = previous._last_tick_s
+
+    def due(self, t_s: float) -> bool:
+        """Whether the output goes out in the tick at ``t_s`` (counts it sent, and any skipped)."""
+        if self._anchor_s is None or t_s < self._last_tick_s:
+            self._anchor_s = t_s
+            self._index = 0
+        self._last_tick_s = t_s
+        late_s = t_s - (self._anchor_s + self._index * self.period_s) + DUE_TOLERANCE_S
+        if late_s < 0.0:
+            return False
+        passed = int(late_s // self.period_s) + 1  # deadlines at or before t_s
+        self._index += passed
+        self.sent += 1
+        self.skipped += passed - 1
+        return True
+
+
+@dataclass(frozen=True)
+class CoreStats:
+    """The core's counters since start (carried over a reload): what the daemon's stats line,
+    the replay summary and EstimatorStatus report."""
+
+    accepted: int  #: input frames accepted by the gate
+    ignored: int  #: frames of ids the gate does not use
+    rejections: dict[str, int]  #: rejected frames by reason (RejectReason values), nonzero only
+    estimates_sent: int  #: RoadEstimate frames sent
+    estimates_skipped: int  #: RoadEstimate deadlines skipped because the loop ran late
+    restarts: int  #: filter (re)starts
+    estimator_errors: int  #: inputs the estimator refused
 
     def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
         return reduce_dataclass(self)  # compiled: pickle through __init__
@@ -85,15 +153,48 @@ class GatewayCore:
         self._omega_rad_s: float | None = None
         self._newest_sample_s = -math.inf  # time of the newest accepted sample
         self._held_theta: float | None = None  # restored from a state file or held on a gap
-        self._next_estimate_s: float | None = None
-        self._next_status_s: float | None = None
+        self.estimates = OutputSchedule(outputs.road_estimate_period_s)
+        self.status_frames = OutputSchedule(outputs.estimator_status_period_s)
         self.estimator_errors = 0
         self.restarts = 0
-        self.overruns = 0  #: loop overruns, reported by the daemon (replay has none)
-        self.bus_healthy = True  #: set by the daemon from its bus link
+        self._link_healthy = True
         self.last: Estimate | None = None
         self._restore_snapshot: dict[str, Any] | None = None
         self._warn = RateLimitedLog(log, 5.0)
+
+    # -- counters -------------------------------------------------------------------------------
+    def stats(self) -> CoreStats:
+        gate = self.gate
+        return CoreStats(
+            accepted=gate.accepted,
+            ignored=gate.ignored,
+            rejections={r.value: n for r, n in gate.rejections.items() if n},
+            estimates_sent=self.estimates.sent,
+            estimates_skipped=self.estimates.skipped,
+            restarts=self.restarts,
+            estimator_errors=self.estimator_errors,
+        )
+
+    def carry_over(self, previous: GatewayCore) -> None:
+        """Continue from ``previous`` (a config reload): its estimate, its counters, and its
+        output schedules, so that totals stay totals since start and no deadline is lost."""
+        snapshot = previous.snapshot()
+        if snapshot is not None:
+            self.restore(snapshot)
+        self.gate.accepted = previous.gate.accepted
+        self.gate.ignored = previous.gate.ignored
+        for reason, count in previous.gate.rejections.items():
+            self.gate.rejections[reason] = count
+        self.estimator_errors = previous.estimator_errors
+        self.restarts = previous.restarts
+        self.estimates.continue_from(previous.estimates)
+        self.status_frames.continue_from(previous.status_frames)
+        self.last = previous.last
+
+    def restart_outputs(self) -> None:
+        """Re-anchor the output schedules at the next tick (the daemon's wall clock stepped)."""
+        self.estimates.restart()
+        self.status_frames.restart()
 
     # -- state file -------------------------------------------------------------------------------
     def restore(self, snapshot: dict[str, Any]) -> None:
@@ -114,8 +215,13 @@ class GatewayCore:
             self._pending.append(sample)
 
     # -- tick -------------------------------------------------------------------------------------
-    def tick(self, t_s: float) -> list[can.Message]:
-        """Run the estimator to ``t_s`` and return the frames due at ``t_s``."""
+    def tick(self, t_s: float, link_healthy: bool = True) -> list[can.Message]:
+        """Run the estimator to ``t_s`` and return the frames due at ``t_s``.
+
+        ``link_healthy``: the bus link's health (the daemon's; replay has no link): an estimate
+        made while the link is down is DEGRADED.
+        """
+        self._link_healthy = link_healthy
         pending, self._pending = self._pending, []
         for k in range(1, len(pending)):  # almost always in order already: look first
             if _sample_order(pending[k]) < _sample_order(pending[k - 1]):
@@ -136,31 +242,21 @@ class GatewayCore:
                 except InvalidInputError as exc:
                     self._estimator_failed(exc)
         out: list[can.Message] = []
-        if self._next_estimate_s is None:
-            self._next_estimate_s = t_s
-            self._next_status_s = t_s
-        if t_s >= self._next_estimate_s:
-            self._next_estimate_s = _next_due(
-                self._next_estimate_s, self.outputs.road_estimate_period_s, t_s
-            )
+        if self.estimates.due(t_s):
             estimate = self._estimate(t_s, gate.validity(t_s).status)
             self.last = estimate
             out.append(self.encoder.road_estimate(
                 t_s, estimate.theta, estimate.mu_max, estimate.v_est_m_s,
                 estimate.friction_force_n, estimate.slip, estimate.status,
             ))  # fmt: skip
-        assert self._next_status_s is not None
-        if t_s >= self._next_status_s:
-            self._next_status_s = _next_due(
-                self._next_status_s, self.outputs.estimator_status_period_s, t_s
-            )
+        if self.status_frames.due(t_s):
             groups = self.gate.rejections_by_group()
             last = self.last
             out.append(self.encoder.estimator_status(
                 t_s,
                 last.theta_std if last is not None else 0.0,
                 last.innovation if last is not None else 0.0,
-                groups["format"], groups["e2e"], groups["value"], self.overruns,
+                groups["format"], groups["e2e"], groups["value"], self.estimates.skipped,
             ))  # fmt: skip
         if self.outputs.fd:
             for msg in out:
@@ -252,7 +348,7 @@ class GatewayCore:
         est = self.estimator
         if input_status is not Status.OK:
             return input_status
-        if not self.bus_healthy:
+        if not self._link_healthy:
             return Status.DEGRADED
         if not est.observable:
             return Status.LOW_EXCITATION
@@ -266,11 +362,3 @@ def _sample_order(sample: InputSample) -> tuple[float, int]:
     hold, so the wheel speed measured at that instant is corrected with it), as the ECU sends
     them, whichever arrived first."""
     return sample.t_s, 0 if sample.kind == "torque" else 1
-
-
-def _next_due(due_s: float, period_s: float, now_s: float) -> float:
-    """The next deadline after ``now_s`` on the grid ``due_s + k*period_s``."""
-    due_s += period_s
-    if due_s <= now_s:
-        due_s += (math.floor((now_s - due_s) / period_s) + 1) * period_s
-    return due_s

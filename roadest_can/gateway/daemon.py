@@ -113,7 +113,11 @@ class GatewayDaemon:
                 if abs(wall - (wall_offset + now)) > CLOCK_STEP_TOLERANCE_S:
                     log.warning("wall clock stepped by %.3f s", wall - (wall_offset + now))
                     wall_offset = wall - now
-                self._tick(wall_offset + now)
+                    self.core.restart_outputs()  # the step is not time the loop ran late
+                # The tick's time is its deadline on the loop's grid, not the moment it woke:
+                # the outputs keep their cycle through the loop's jitter (a tick woken early in
+                # its period does not miss its output), and the core sees the grid replay sees.
+                self._tick(wall_offset + scheduler.deadline_s)
                 self.watchdog.tick(now)
                 if self._reload_requested:
                     self._reload_requested = False
@@ -145,9 +149,7 @@ class GatewayDaemon:
         core = self.core
         for frame in self.link.drain():
             core.on_frame(frame)
-        core.bus_healthy = self.link.healthy
-        core.overruns = self.scheduler.stats.overruns
-        for msg in core.tick(t_s):
+        for msg in core.tick(t_s, self.link.healthy):
             self.link.send(msg)
 
     # -- reload, state, status ------------------------------------------------------------------
@@ -166,10 +168,7 @@ class GatewayDaemon:
             log.error("config reload rejected, keeping the running config: %s", exc)
             self.notifier.ready("config reload rejected; running on the previous config")
             return False
-        snapshot = self.core.snapshot()
-        if snapshot is not None:
-            core.restore(snapshot)
-        core.gate.rejections = self.core.gate.rejections  # counters stay totals since start
+        core.carry_over(self.core)  # the estimate goes on; counters stay totals since start
         old_bus = self.config.bus
         self.core, self.config = core, new
         assert self.link is not None
@@ -205,19 +204,20 @@ class GatewayDaemon:
             log.info("no status file (%s: %s); health checks unavailable", path, exc)
 
     def stats_line(self) -> str:
-        core = self.core
-        gate = core.gate
-        est = core.last
+        stats = self.core.stats()
+        est = self.core.last
         link = self.link
         lateness = self.scheduler.stats.summary() if self.scheduler else None
-        rejected = ",".join(f"{r.value}={n}" for r, n in gate.rejections.items() if n) or "none"
+        rejected = ",".join(f"{r}={n}" for r, n in stats.rejections.items()) or "none"
         parts = [
             f"status={est.status.name if est else 'STARTING'}",
             f"theta={est.theta:.3f}" if est else "theta=-",
             f"theta_std={est.theta_std:.3f}" if est else "theta_std=-",
-            f"accepted={gate.accepted}",
-            f"ignored={gate.ignored}",
+            f"accepted={stats.accepted}",
+            f"ignored={stats.ignored}",
             f"rejected={rejected}",
+            f"estimates={stats.estimates_sent}",
+            f"skipped={stats.estimates_skipped}",
         ]
         if link is not None:
             c = link.counters

@@ -85,10 +85,17 @@ class DeadlineScheduler:
         self._clock = clock
         self._sleep = sleep
         self.next_s = clock() + period_s
+        #: the deadline of the tick that :meth:`wait` last returned for (the newest one that had
+        #: passed when it woke): the tick's time on the schedule's grid, whatever its lateness
+        self.deadline_s = self.next_s - period_s
+        self.missed = 0  #: deadlines the last :meth:`wait` skipped (it woke that many periods late)
         self.stats = LatenessStats()
 
     def wait(self, should_stop: Callable[[], bool] | None = None) -> float:
         """Sleep until the next deadline; return the clock reading at wake-up.
+
+        After it returns, :attr:`deadline_s` is the tick's deadline and :attr:`missed` the
+        deadlines skipped before it.
 
         ``should_stop`` is polled while sleeping at most every 50 ms (long periods stay
         interruptible by signals).
@@ -100,10 +107,10 @@ class DeadlineScheduler:
             self._sleep(min(remaining, 0.05))
         now = self._clock()
         lateness = now - self.next_s
-        overrun = lateness >= self.period_s
-        self.stats.record(max(lateness, 0.0), overrun)
-        self.next_s += self.period_s
-        if overrun:  # skip the missed deadlines instead of running them back to back
-            missed = int(lateness // self.period_s)
-            self.next_s += missed * self.period_s
+        # deadlines that passed entirely while this tick was late: skipped, not run back to back
+        missed = int(lateness // self.period_s) if lateness >= self.period_s else 0
+        self.stats.record(max(lateness, 0.0), missed > 0)
+        self.deadline_s = self.next_s + missed * self.period_s
+        self.missed = missed
+        self.next_s = self.deadline_s + self.period_s
         return now

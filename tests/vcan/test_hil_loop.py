@@ -26,6 +26,8 @@ from hil_helpers import SCORER_READY, Procs, gateway_config
 pytestmark = pytest.mark.vcan
 
 SCENARIO_S = 12.0  #: s, duration of paper_100hz
+ESTIMATE_PERIOD_S = 0.010  #: s, RoadEstimate cycle of configs/hil/gateway_100hz.yaml
+STATUS_PERIOD_S = 0.100  #: s, EstimatorStatus cycle of the same
 ISE_BOUND = 0.25  #: s; see the module docstring
 #: s, a quarter of the theta range of the scenario (1 .. 1.67) at the end, on snow
 FINAL_ERROR_BOUND = 0.17
@@ -70,7 +72,22 @@ def test_ecu_gateway_and_scorer_processes_meet_the_ise_bound(procs, tmp_path):
         f" {SCENARIO_S:.0f} s scenario: this machine is too slow or loaded for it"
         f" (roadest-can ecu generates the traffic while playing)"
     )
-    assert score["estimates"] >= 0.8 * 1200  # the VM's loop may run late; most still go out
+    # The gateway's output rule under load (GatewayCore, OutputSchedule): every RoadEstimate
+    # deadline is either sent or, when the loop ran late past it, counted on EstimatorStatus
+    # (``overruns``), never lost silently. So, whatever the load, the estimates received while
+    # the truth was on the bus plus the cycles the gateway reported skipped meanwhile make up
+    # the 10 ms cycles of that time; the skips are read from EstimatorStatus frames of the same
+    # window, so the two ends may each miss one status period (10 cycles) of them. Nothing may
+    # be lost between the gateway and the scorer (their counters show every gap).
+    cycles = score["duration_s"] / ESTIMATE_PERIOD_S + 1
+    accounted = score["estimates"] + result["estimates_skipped_by_gateway"]
+    slack = 2 * STATUS_PERIOD_S / ESTIMATE_PERIOD_S + 1
+    assert cycles - slack <= accounted <= cycles + 1, (cycles, accounted, result)
+    assert result["estimates_lost"] == 0, result
+    # the gateway's own totals say the same for its whole run
+    stopped_stats = gateway.text().splitlines()[-1]
+    sent = int(re.search(r" estimates=(\d+)", stopped_stats).group(1))
+    assert sent >= score["estimates"]
     assert result["bad_frames"] == {}
     assert score["ise_theta"] < ISE_BOUND
     assert score["final_theta_error"] < FINAL_ERROR_BOUND
