@@ -59,6 +59,7 @@ class ScoreCollector:
     #: the gateway's send and this receiver: the bus or a full receive queue)
     estimates_lost: int = 0
     _estimate_counter: int | None = None
+    _estimate_times: list[float] = field(default_factory=list)
 
     def add(self, frame: can.Message | Frame) -> None:
         if frame.arbitration_id not in SCORED_IDS or frame.is_extended_id:
@@ -77,6 +78,7 @@ class ScoreCollector:
             self.last_truth_s = t_s if self.last_truth_s is None else max(self.last_truth_s, t_s)
         elif name == "RoadEstimate":
             self.estimate_frames += 1
+            self._estimate_times.append(t_s)
             self.scorer.add_estimate(t_s, values["theta"])
             counter = int(values["counter"])
             if self._estimate_counter is not None:
@@ -101,6 +103,22 @@ class ScoreCollector:
         counts = [n for t, n in self.status_skips if lo <= t <= hi]
         return sum((b - a) % STATUS_COUNT_MODULUS for a, b in itertools.pairwise(counts))
 
+    def output_accounting(self) -> dict[str, float]:
+        """The gateway's RoadEstimate cycles between its first and last EstimatorStatus seen:
+        ``received`` (RoadEstimates after the first status frame, up to the last) and
+        ``skipped`` (the status frames' count of skipped cycles over the same span). By the
+        gateway's output rule they add up to ``span_s`` / period, up to the difference of the
+        two status frames' lateness (docs/gateway.md)."""
+        if len(self.status_skips) < 2:
+            return {"span_s": 0.0, "received": 0, "skipped": 0}
+        first, last = self.status_skips[0][0], self.status_skips[-1][0]
+        counts = [n for _, n in self.status_skips]
+        return {
+            "span_s": last - first,
+            "received": sum(1 for t in self._estimate_times if first < t <= last),
+            "skipped": sum((b - a) % STATUS_COUNT_MODULUS for a, b in itertools.pairwise(counts)),
+        }
+
     def report(self, source: str) -> dict[str, Any]:
         score = self.score()
         return {
@@ -114,6 +132,7 @@ class ScoreCollector:
             "last_estimator_status": self.last_status,
             "estimates_skipped_by_gateway": self.estimates_skipped(),
             "estimates_lost": self.estimates_lost,
+            "output_accounting": self.output_accounting(),
             "truth_span_s": (
                 self.last_truth_s - self.first_truth_s
                 if self.first_truth_s is not None and self.last_truth_s is not None

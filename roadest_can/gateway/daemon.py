@@ -233,6 +233,7 @@ class GatewayDaemon:
             parts += [
                 f"overruns={lateness.overruns}",
                 f"late_p99={lateness.p99_s * 1e6:.0f}us",
+                f"late_max={lateness.max_s * 1e6:.0f}us",
             ]
         return " ".join(parts)
 

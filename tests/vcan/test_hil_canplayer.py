@@ -7,16 +7,19 @@ One run serves both tests (a gateway start costs seconds in the emulated VM): th
 ``cansend`` puts WheelSpeed frames of the wrong length, remote frames and WheelSpeed frames with
 a damaged CRC on 0x100. The recording is decoded with ``python -m cantools decode`` (the
 cantools command line, not our decoder) and its theta trajectory is compared with
-``roadest-can replay`` of the same input log: a replay has no bus, exact ticks, and none of the
-injected frames, so agreement also shows that the bad frames changed nothing.
+``roadest-can replay`` of the input frames the gateway received, as candump recorded them on the
+bus (their receive times, so canplayer's own timing, which a loaded machine bends, is the same on
+both sides), less the injected frames: a replay has no bus, exact ticks, and none of the injected
+frames, so agreement also shows that the bad frames changed nothing.
 
-The tolerance. Live ticks are not on the replay's grid, the gateway's output lags its input by
-its processing time (milliseconds natively, tens of ms under TCG), and RoadEstimate quantises
-theta to 0.002. Theta moves at most about 0.25 in 0.5 s (the step at 2 s, which the filter
-follows over about a second), so a lag of 50 ms costs less than 0.025 there and nothing on the
-plateaus: RMS_TOLERANCE = 0.03 over 0.5-12 s of log time, and MAX_TOLERANCE = 0.1 at any point,
-on the trajectories smoothed over 0.25 s (unsmoothed, sampling theta's per-update steps at other
-instants alone gave RMS 0.039 in the VM).
+The rule. The filter applies each input at its own timestamp, in time order, whatever the tick
+it arrives in, so live and replay go through the same states; a live RoadEstimate shows the state
+after the inputs received before its tick, late by however long the gateway took to send it (a
+loaded machine stretches that, so no bound on the lag is assumed). So the live theta sequence is
+the replay's, quantised to RoadEstimate's 0.002, sampled at non-decreasing moments no later than
+each frame's receive time (plus one replay tick), except for states a replay never shows: those
+between two wheel-speed samples less than a replay tick apart, at most one per such pair. And it
+ends where the replay ends: after the last input, live holds the replay's final theta.
 A gateway that reads the frames differently (a dropped or doubled input, a rejected frame that
 changed the counter or freshness state) moves the trajectory by far more.
 """
@@ -42,10 +45,9 @@ from roadest_can.protocol.codec import Encoder, decode_frame
 pytestmark = pytest.mark.vcan
 
 DBC = "dbc/roadest.dbc"
-RMS_TOLERANCE = 0.03
-MAX_TOLERANCE = 0.1
-SMOOTH_TICKS = 25  #: RoadEstimate periods (10 ms): trajectories compared smoothed over 0.25 s
-COMPARED_FROM_S, COMPARED_UNTIL_S = 0.5, 12.0  #: s of log time
+PERIOD_S = 0.010  #: s, the loop and RoadEstimate period of configs/hil/gateway_100hz.yaml
+THETA_LSB = 0.002 + 1e-9  #: RoadEstimate's theta resolution (rounded or truncated: one step)
+COMPARED_FROM_S = 0.5  #: s after the first input frame
 N_WRONG_DLC, N_REMOTE, N_BAD_CRC = 7, 3, 5
 DECODED = re.compile(
     r"^\((?P<t>[0-9.]+)\) \S+ 300#\S+ :: RoadEstimate\(.*\btheta: (?P<theta>[0-9.]+)"
@@ -55,8 +57,10 @@ DECODED = re.compile(
 @dataclass(frozen=True)
 class PlayedRun:
     recording: Path  #: candump -L of the whole play
+    received: Path  #: the input frames of the recording, less the injected ones
     replay_csv: Path
     gateway_log: str
+    replay_summary: str  #: the replay's summary line (stderr)
 
 
 def bad_crc_frame() -> str:
@@ -94,14 +98,22 @@ def played(tmp_path_factory: pytest.TempPathFactory) -> PlayedRun:
         tx.shutdown()
     recording = work / "recording.log"
     recording.write_text("".join(f"{line}\n" for line in lines))
+    # what the gateway received: the input frames on the bus at their receive times, less the
+    # frames cansend injected
+    injected = {"100#0102", "100#R", bad_crc_frame()}
+    received = work / "received.log"
+    received.write_text("".join(
+        f"{line}\n" for line in lines
+        if (frame := line.split()[2]).startswith(("100#", "101#")) and frame not in injected
+    ))  # fmt: skip
     replay_csv = work / "replay.csv"
     done = subprocess.run(
-        [sys.executable, "-m", "roadest_can", "replay", str(log), "--out", str(work / "rep.log"),
-         "--config", str(config), "--csv", str(replay_csv), "--quiet"],
+        [sys.executable, "-m", "roadest_can", "replay", str(received),
+         "--out", str(work / "rep.log"), "--config", str(config), "--csv", str(replay_csv)],
         capture_output=True, text=True, timeout=600, check=False,
     )  # fmt: skip
     assert done.returncode == 0, done.stderr
-    return PlayedRun(recording, replay_csv, gateway.text())
+    return PlayedRun(recording, received, replay_csv, gateway.text(), done.stderr.strip())
 
 
 def cantools_thetas(recording: Path) -> tuple[np.ndarray, np.ndarray]:
@@ -123,28 +135,48 @@ def first_input_time(recording: Path) -> float:
     pytest.fail(f"no WheelSpeed/WheelTorque frame in {recording}")
 
 
+def wheel_speed_times(log: Path) -> np.ndarray:
+    return np.array([float(line.split()[0][1:-1]) for line in log.read_text().splitlines()
+                     if line.split()[2].startswith("100#")])  # fmt: skip
+
+
 def test_recorded_estimates_decode_with_cantools_and_match_replay(played):
     t_live, theta_live = cantools_thetas(played.recording)
     assert len(t_live) > 300, "too few RoadEstimate frames decoded by cantools"
-    t_live = t_live - first_input_time(played.recording)  # log time: the log starts at 0.0
+    order = np.argsort(t_live, kind="stable")
+    t_live, theta_live = t_live[order], theta_live[order]
     replay = np.genfromtxt(played.replay_csv, delimiter=",", names=True, dtype=None, encoding=None)
     t_rep, theta_rep = replay["t_s"], replay["theta"]
-    keep = (t_rep >= COMPARED_FROM_S) & (t_rep <= COMPARED_UNTIL_S)
-    assert t_live[0] < COMPARED_FROM_S and t_live[-1] > COMPARED_UNTIL_S  # the run covers it all
-    order = np.argsort(t_live)
-    live_on_grid = np.interp(t_rep[keep], t_live[order], theta_live[order])
-    # theta steps at every wheel-speed update (10 ms here); live and replay sample that staircase
-    # at different instants, which alone differs by the per-update noise. Compare the trajectories
-    # smoothed over SMOOTH_TICKS ticks instead.
-    window = np.ones(SMOOTH_TICKS) / SMOOTH_TICKS
-    diff = np.convolve(live_on_grid, window, "valid") - np.convolve(
-        theta_rep[keep], window, "valid"
-    )
-    rms, worst = float(np.sqrt(np.mean(diff**2))), float(np.max(np.abs(diff)))
-    print(f"HIL canplayer vs replay: RMS {rms:.4f}, max {worst:.4f} over {keep.sum()} ticks")
-    assert theta_rep[keep].max() - theta_rep[keep].min() > 0.4  # the trajectory moves (1 -> 1.67)
-    assert rms < RMS_TOLERANCE
-    assert worst < MAX_TOLERANCE
+    t0 = first_input_time(played.recording)  # times from the first input frame on the bus
+    compared = t_live - t0 >= COMPARED_FROM_S  # to the end: the gateway holds its final state
+    assert compared.sum() > 300, "the live estimates do not cover the compared time"
+    kept = t_rep - t0 >= COMPARED_FROM_S
+    assert theta_rep[kept].max() - theta_rep[kept].min() > 0.4  # the trajectory moves (1 -> 1.67)
+    # Live, each RoadEstimate is the filter's state after the inputs received before its tick;
+    # replay applies the same inputs at the same times in the same order, so each live theta is
+    # one of the replay's values, of a moment at or before the frame went out, and later frames
+    # show later moments: the live trajectory is the replay's, sampled late by however long the
+    # gateway took (which a loaded machine stretches, so no lag is assumed). The only live states
+    # a replay cannot show are those between two wheel-speed samples that came less than a tick
+    # apart (replay ticks once per period): at most one per such pair.
+    j, unmatched = 0, 0
+    for t, theta in zip(t_live[compared], theta_live[compared], strict=True):
+        k = j
+        while k < len(t_rep) and t_rep[k] <= t + PERIOD_S and abs(theta_rep[k] - theta) > THETA_LSB:
+            k += 1
+        if k < len(t_rep) and t_rep[k] <= t + PERIOD_S:
+            j = k
+        else:
+            unmatched += 1
+    speeds = wheel_speed_times(played.received)
+    close_pairs = int(np.sum(np.diff(speeds) < PERIOD_S))
+    print(f"HIL canplayer vs replay: {unmatched} of {compared.sum()} live estimates not a replay"
+          f" state; {close_pairs} wheel-speed pairs closer than a tick")  # fmt: skip
+    why = (played.gateway_log.strip().splitlines()[-1], played.replay_summary)
+    assert unmatched <= close_pairs, why
+    # ... and it goes all the way: once the inputs end, live holds the replay's final state (a
+    # gateway stuck on an early value would match the start of the replay forever)
+    assert abs(theta_live[-1] - theta_rep[-1]) <= THETA_LSB, why
 
 
 def test_malformed_and_wrong_crc_frames_are_counted_on_the_bus(played):

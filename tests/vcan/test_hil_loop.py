@@ -21,13 +21,12 @@ import json
 import re
 
 import pytest
-from hil_helpers import SCORER_READY, Procs, gateway_config
+from hil_helpers import SCORER_READY, Procs, gateway_config, stats_lines
 
 pytestmark = pytest.mark.vcan
 
 SCENARIO_S = 12.0  #: s, duration of paper_100hz
 ESTIMATE_PERIOD_S = 0.010  #: s, RoadEstimate cycle of configs/hil/gateway_100hz.yaml
-STATUS_PERIOD_S = 0.100  #: s, EstimatorStatus cycle of the same
 ISE_BOUND = 0.25  #: s; see the module docstring
 #: s, a quarter of the theta range of the scenario (1 .. 1.67) at the end, on snow
 FINAL_ERROR_BOUND = 0.17
@@ -74,20 +73,21 @@ def test_ecu_gateway_and_scorer_processes_meet_the_ise_bound(procs, tmp_path):
     )
     # The gateway's output rule under load (GatewayCore, OutputSchedule): every RoadEstimate
     # deadline is either sent or, when the loop ran late past it, counted on EstimatorStatus
-    # (``overruns``), never lost silently. So, whatever the load, the estimates received while
-    # the truth was on the bus plus the cycles the gateway reported skipped meanwhile make up
-    # the 10 ms cycles of that time; the skips are read from EstimatorStatus frames of the same
-    # window, so the two ends may each miss one status period (10 cycles) of them. Nothing may
-    # be lost between the gateway and the scorer (their counters show every gap).
-    cycles = score["duration_s"] / ESTIMATE_PERIOD_S + 1
-    accounted = score["estimates"] + result["estimates_skipped_by_gateway"]
-    slack = 2 * STATUS_PERIOD_S / ESTIMATE_PERIOD_S + 1
-    assert cycles - slack <= accounted <= cycles + 1, (cycles, accounted, result)
+    # (``overruns``), never lost silently. So, whatever the load, between two EstimatorStatus
+    # frames the RoadEstimates received plus the cycles counted skipped make up the cycles of
+    # the deadlines between the two; measured by receive times, that is the time between them
+    # give or take the difference of their lateness, at most the gateway's worst lateness.
+    # Nothing may be lost between the gateway and the scorer (their counters show every gap).
+    stopped_stats = stats_lines(gateway.text())[-1]
+    late_max_s = float(stopped_stats["late_max"].removesuffix("us")) * 1e-6
+    books = result["output_accounting"]
+    cycles = books["span_s"] / ESTIMATE_PERIOD_S
+    accounted = books["received"] + books["skipped"]
+    slack = late_max_s / ESTIMATE_PERIOD_S + 1
+    assert books["span_s"] > SCENARIO_S
+    assert abs(accounted - cycles) <= slack, (cycles, accounted, slack, result)
     assert result["estimates_lost"] == 0, result
-    # the gateway's own totals say the same for its whole run
-    stopped_stats = gateway.text().splitlines()[-1]
-    sent = int(re.search(r" estimates=(\d+)", stopped_stats).group(1))
-    assert sent >= score["estimates"]
+    assert int(stopped_stats["estimates"]) >= books["received"]
     assert result["bad_frames"] == {}
     assert score["ise_theta"] < ISE_BOUND
     assert score["final_theta_error"] < FINAL_ERROR_BOUND
