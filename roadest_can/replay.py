@@ -85,10 +85,11 @@ def replay(
     t0 = 0.0
     csv_file: TextIO | None = None
     writer_csv = None
+    extra_fields: tuple[str, ...] = getattr(core, "csv_extra_fields", ())
     if csv_path is not None:
         csv_file = Path(csv_path).open("w", newline="")
         writer_csv = csv.writer(csv_file)
-        writer_csv.writerow(CSV_FIELDS)
+        writer_csv.writerow(CSV_FIELDS + extra_fields)
     last_written: Estimate | None = None
     channel = config.bus.channel
     with CandumpWriter(out_path, channel) as out:
@@ -101,7 +102,10 @@ def replay(
             est = core.last
             if writer_csv is not None and est is not None and est is not last_written:
                 last_written = est
-                writer_csv.writerow(_csv_row(est))
+                row = _csv_row(est)
+                if extra_fields:
+                    row += core.csv_extra()  # type: ignore[union-attr]
+                writer_csv.writerow(row)
 
         for frame in iter_log(in_path, ids):
             t = frame.timestamp

@@ -47,13 +47,15 @@ theta_range: [0.8, 10.0]
 
 # LuGre tyre per unit normal load (eq. (3)-(6), names as configs/vehicle.yaml). A modelling
 # choice: the paper's Table 1 tyre has a slip stiffness sigma0 L / kappa = 9 per unit slip, a
-# soft tyre beside a real passenger tyre (20-50; Gustafsson, Automatica 1997, measured slip
-# slopes of about 30-40 on dry asphalt). So the shape of the paper's model is kept (kappa, L,
-# v_s, sigma2) and sigma0 is raised to give a slip stiffness of 130 x 0.25 / 1.1 = 29.5.
-# mu_s / mu_c of 1.0 / 0.8 is a dry-asphalt peak and sliding friction (Pacejka, table 1.1
-# range); theta = 1 is then a dry road with mu_max 1.0.
+# soft tyre beside a real passenger tyre (20-50 for mu against slip; Gustafsson, Automatica
+# 1997, measured slip slopes of 30-50 on dry asphalt). The shared RAV4 recording shows 40-55
+# (mean slip of the front axle against the rear at mu 0.1-0.2 in traction and braking,
+# docs/vehicle.md). So the shape of the paper's model is kept (kappa, L, v_s, sigma2) and sigma0
+# is raised to give 200 x 0.25 / 1.1 = 45; the vehicle estimator carries a stiffness
+# nuisance of 1/1.6 .. 1.6 around it. mu_s / mu_c of 1.0 / 0.8 is a dry-asphalt peak and
+# sliding friction; theta = 1 is then a dry road with mu_max 1.0.
 tyre:
-  sigma0: 130.0            # 1/m
+  sigma0: 200.0            # 1/m
   sigma1: 2.0              # s/m   bristle damping: not identifiable from a bus at <= 100 Hz
                            #       (the bristle mode has time constant L/(kappa v) < 15 ms
                            #       above 15 m/s); the paper's 4.95 scaled by sqrt(40/130)

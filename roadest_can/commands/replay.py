@@ -6,7 +6,7 @@ import argparse
 import logging
 import sys
 
-from roadest_can.gateway.daemon import config_for
+from roadest_can.gateway.daemon import apply_vehicle_flags, config_for
 from roadest_can.replay import replay, stderr_progress
 
 log = logging.getLogger(__name__)
@@ -20,6 +20,8 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("log", metavar="IN.log", help="candump -L log (or .asc/.blf/.trc ...)")
     parser.add_argument("--out", required=True, metavar="OUT.log", help="candump log of estimates")
     parser.add_argument("--config", help="gateway YAML (default configs/gateway.yaml)")
+    parser.add_argument("--vehicle", help="vehicle profile: a name in configs/vehicles/ or a YAML")
+    parser.add_argument("--signal-map", help="signal-map YAML, overrides inputs.signal_map")
     parser.add_argument("--csv", metavar="EST.csv", help="also write the estimates as CSV")
     parser.add_argument("--merge", action="store_true", help="write the input frames to OUT too")
     parser.add_argument("--quiet", action="store_true", help="no progress or summary")
@@ -28,6 +30,7 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     config, _ = config_for(args.config, None)
+    config = apply_vehicle_flags(config, args.vehicle, args.signal_map)
     progress = stderr_progress if sys.stderr.isatty() and not args.quiet else None
     report = replay(args.log, args.out, config, csv_path=args.csv, merge=args.merge,
                     progress=progress)  # fmt: skip

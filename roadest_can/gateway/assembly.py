@@ -7,21 +7,69 @@ from pathlib import Path
 from roadest_can.estimators.config import EstimatorConfig, make_estimator
 from roadest_can.gateway.config import GatewayConfig
 from roadest_can.gateway.core import GatewayCore
-from roadest_can.gateway.inputs import build_gate
-from roadest_can.physics.params import load_vehicle_params
+from roadest_can.gateway.inputs import build_gate, resolve_signal_map
+from roadest_can.gateway.vehicle_core import VehicleCore
+from roadest_can.physics.params import VehicleParams, load_vehicle_params
+from roadest_can.protocol.signal_map import VehicleSignalMap
+from roadest_can.typed_config import load_yaml
+from roadest_can.vehicle.profile import (
+    VehicleProfile,
+    Wheel,
+    load_vehicle_profile,
+    profile_from_mapping,
+    vehicle_profile_path,
+)
 
 
-def build_core(config: GatewayConfig) -> GatewayCore:
-    """Vehicle parameters, estimator, input gate and encoder, all validated (ConfigError)."""
-    vehicle = config.vehicle
-    if (
-        vehicle is not None
-        and not Path(vehicle).is_absolute()
-        and not config.source.startswith("<")
+def _relative(config: GatewayConfig, path: str) -> str:
+    if Path(path).is_absolute() or config.source.startswith("<") or not path.endswith(
+        (".yaml", ".yml")
     ):
-        vehicle = str(Path(config.source).parent / vehicle)
-    params = load_vehicle_params(vehicle)
+        return path
+    return str(Path(config.source).parent / path)
+
+
+def one_wheel_params(vehicle: str | None) -> VehicleParams:
+    """``configs/vehicle.yaml`` (or the one-wheel YAML given), or one wheel of a vehicle
+    profile (a profile name, or a YAML with ``mass_kg``): its first driven wheel."""
+    if vehicle is None:
+        return load_vehicle_params(None)
+    path = vehicle_profile_path(vehicle)
+    mapping = load_yaml(path)
+    if isinstance(mapping, dict) and "mass_kg" in mapping:
+        profile = profile_from_mapping(mapping, path)
+        return profile.wheel_params(profile.driven_wheels()[0])
+    return load_vehicle_params(path)
+
+
+def build_core(config: GatewayConfig) -> GatewayCore | VehicleCore:
+    """Vehicle parameters, estimator, input gate and encoder, all validated (ConfigError).
+
+    A vehicle map (per-wheel inputs) gets the vehicle estimator and :class:`VehicleCore`
+    with the profile named by ``vehicle:`` of the config (or ``--vehicle``), else by the map.
+    """
+    vehicle = None if config.vehicle is None else _relative(config, config.vehicle)
+    signal_map = resolve_signal_map(config.inputs, config.source)
+    if isinstance(signal_map, VehicleSignalMap):
+        return _build_vehicle_core(config, signal_map, vehicle)
+    params = one_wheel_params(vehicle)
     estimator_config = EstimatorConfig.from_mapping(config.estimator, f"{config.source}: estimator")
     estimator = make_estimator(estimator_config, params)
     gate = build_gate(config.inputs, config.source)
     return GatewayCore(gate, estimator, params, config.outputs)
+
+
+def _build_vehicle_core(
+    config: GatewayConfig, signal_map: VehicleSignalMap, vehicle: str | None
+) -> VehicleCore:
+    from roadest_can.gateway.inputs import build_vehicle_gate
+    from roadest_can.vehicle.estimator import VehicleEkfConfig, VehicleEstimator
+
+    name = vehicle or signal_map.vehicle or "compact_suv"
+    profile: VehicleProfile = load_vehicle_profile(name)
+    section = config.estimator if config.estimator.get("kind") == "vehicle_ekf" else {}
+    estimator_config = VehicleEkfConfig.from_mapping(section, config.source)
+    estimator = VehicleEstimator(profile, estimator_config)
+    radius = {f"wheel_{w.value}": profile.wheel_radius(w) for w in Wheel}
+    gate = build_vehicle_gate(config.inputs, config.source, signal_map, radius.__getitem__)
+    return VehicleCore(gate, estimator, profile, config.outputs)

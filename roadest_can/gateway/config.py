@@ -100,7 +100,9 @@ class GatewayConfig:
     loop: LoopConfig = field(default_factory=LoopConfig)
     outputs: OutputConfig = field(default_factory=OutputConfig)
     state: StateConfig = field(default_factory=StateConfig)
-    vehicle: str | None = None  #: vehicle parameter YAML (default: configs/vehicle.yaml)
+    #: vehicle: a profile name of configs/vehicles/ or a YAML (a profile, or one-wheel
+    #: parameters as configs/vehicle.yaml, the default)
+    vehicle: str | None = None
     estimator: dict[str, Any] = field(default_factory=dict)  #: EstimatorConfig mapping
     inputs: dict[str, Any] = field(default_factory=dict)  #: protocol input mapping
     source: str = "<defaults>"  #: where it was loaded from (for messages)
@@ -113,6 +115,16 @@ class GatewayConfig:
         return dataclasses.replace(
             self, bus=dataclasses.replace(self.bus, interface=interface, channel=channel)
         )
+
+    def with_vehicle(self, vehicle: str) -> GatewayConfig:
+        """Override the vehicle: a profile name (``compact_suv``) or a YAML path."""
+        return dataclasses.replace(self, vehicle=str(Path(vehicle).resolve())
+                                   if vehicle.endswith((".yaml", ".yml")) else vehicle)  # fmt: skip
+
+    def with_signal_map(self, path: str) -> GatewayConfig:
+        """Override ``inputs.signal_map`` with a map file (taken as given, not config-relative)."""
+        inputs = dict(self.inputs, signal_map=str(Path(path).resolve()))
+        return dataclasses.replace(self, inputs=inputs)
 
     def state_file(self) -> Path | None:
         if self.state.file:

@@ -25,6 +25,7 @@ from roadest_can.gateway.assembly import build_core
 from roadest_can.gateway.buslink import BusLink
 from roadest_can.gateway.config import GatewayConfig, load_gateway_config
 from roadest_can.gateway.core import GatewayCore
+from roadest_can.gateway.vehicle_core import VehicleCore
 from roadest_can.gateway.scheduler import DeadlineScheduler, set_timer_slack
 from roadest_can.gateway.state_file import load_state, save_state
 from roadest_can.systemd.notify import Notifier, Watchdog
@@ -50,7 +51,9 @@ class GatewayDaemon:
         self.config_path = config_path
         self.bus_override = bus_override
         self.max_runtime_s = max_runtime_s
-        self.core: GatewayCore = build_core(config)
+        self.core: GatewayCore | VehicleCore = build_core(config)
+        #: ``--vehicle`` and ``--signal-map`` (kept over a reload)
+        self.vehicle_flags: tuple[str | None, str | None] = (None, None)
         self.stop_requested = threading.Event()
         self._reload_requested = False
         self._sigint_count = 0
@@ -163,6 +166,7 @@ class GatewayDaemon:
             new = load_gateway_config(self.config_path)
             if self.bus_override:
                 new = new.with_bus(self.bus_override)
+            new = apply_vehicle_flags(new, *self.vehicle_flags)
             core = build_core(new)
         except RoadestError as exc:
             log.error("config reload rejected, keeping the running config: %s", exc)
@@ -247,3 +251,14 @@ def config_for(args_config: str | None, bus: str | None) -> tuple[GatewayConfig,
     if bus:
         config = config.with_bus(bus)
     return config, path
+
+
+def apply_vehicle_flags(
+    config: GatewayConfig, vehicle: str | None, signal_map: str | None
+) -> GatewayConfig:
+    """``--vehicle`` and ``--signal-map`` over the config's ``vehicle`` and ``inputs.signal_map``."""
+    if vehicle:
+        config = config.with_vehicle(vehicle)
+    if signal_map:
+        config = config.with_signal_map(signal_map)
+    return config

@@ -13,13 +13,20 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+from collections.abc import Callable
 from typing import Any
 
 from roadest_can.pickling import reduce_dataclass
 from roadest_can.protocol.counter import CounterConfig
 from roadest_can.protocol.freshness import FreshnessConfig
 from roadest_can.protocol.gate import GateConfig, InputGate
-from roadest_can.protocol.signal_map import load_signal_map
+from roadest_can.protocol.signal_map import (
+    SignalMap,
+    VehicleSignalMap,
+    load_any_signal_map,
+    load_signal_map,
+)
+from roadest_can.protocol.vehicle_gate import VehicleGate
 from roadest_can.typed_config import build
 
 
@@ -46,3 +53,30 @@ def build_gate(mapping: dict[str, Any], source: str) -> InputGate:
     if not path.is_absolute() and source and not source.startswith("<"):
         path = Path(source).parent / path
     return InputGate.from_signal_map(load_signal_map(path), config.freshness, config.log_interval_s)
+
+
+def _map_path(config: InputsConfig, source: str) -> Path | None:
+    if config.signal_map is None:
+        return None
+    path = Path(config.signal_map)
+    if not path.is_absolute() and source and not source.startswith("<"):
+        path = Path(source).parent / path
+    return path
+
+
+def resolve_signal_map(mapping: dict[str, Any], source: str) -> SignalMap | VehicleSignalMap | None:
+    """The signal map the ``inputs`` section names (one-wheel or vehicle), or None."""
+    config = build(InputsConfig, mapping, source, "inputs")
+    path = _map_path(config, source)
+    return None if path is None else load_any_signal_map(path)
+
+
+def build_vehicle_gate(
+    mapping: dict[str, Any],
+    source: str,
+    signal_map: VehicleSignalMap,
+    radius_m: Callable[[str], float],
+) -> VehicleGate:
+    """The gate of a vehicle map with the ``inputs`` section's freshness and log settings."""
+    config = build(InputsConfig, mapping, source, "inputs")
+    return VehicleGate(signal_map, radius_m, config.freshness, config.log_interval_s)

@@ -27,7 +27,9 @@ from roadest_can.protocol.e2e import COUNTER_MODULUS, default_data_id, profile2_
 from roadest_can.protocol.layout import compile_encoder
 from roadest_can.protocol.status import Status
 
-MESSAGES = ("WheelSpeed", "WheelTorque", "RoadEstimate", "EstimatorStatus", "SimTruth")
+MESSAGES = (
+    "WheelSpeed", "WheelTorque", "RoadEstimate", "EstimatorStatus", "SimTruth", "RoadCondition",
+)  # fmt: skip
 #: EstimatorStatus counters are free-running modulo this
 STATUS_COUNT_MODULUS = 256
 
@@ -126,6 +128,26 @@ class Encoder:
             "status": float(Status(status)),
         }
         return self._frame("RoadEstimate", t_s, values, saturate=True)
+
+    def road_condition(
+        self,
+        t_s: float,
+        road_class: int,
+        confidence: float,
+        theta_age_s: float,
+        tyre_force_n: float,
+        slip_driven: float,
+    ) -> can.Message:
+        """The vehicle estimator's road class (``RoadClass`` value), confidence 0..1, age of
+        the confident theta (s), tyre force (N) and driven slip; values saturate to the DBC."""
+        values = {
+            "road_class": float(road_class),
+            "confidence": confidence,
+            "theta_age": theta_age_s,
+            "tyre_force": tyre_force_n,
+            "slip_driven": slip_driven,
+        }
+        return self._frame("RoadCondition", t_s, values, saturate=True)
 
     def estimator_status(
         self,

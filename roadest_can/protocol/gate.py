@@ -62,6 +62,14 @@ class RejectReason(enum.Enum):
     NOT_FINITE = "not_finite"
     OUT_OF_RANGE = "out_of_range"
     TIMESTAMP = "timestamp"
+    #: vehicle inputs (protocol.vehicle_gate, vehicle.estimator): a wheel's own fault bit set
+    WHEEL_FAULT = "wheel_fault"
+    #: a wheel speed whose innovation fails the chi-square gate of the vehicle estimator
+    INNOVATION = "innovation"
+    #: a value inside its range but physically implausible (acceleration against the wheels)
+    IMPLAUSIBLE = "implausible"
+    #: a signal that contradicts the others for too long (brake pressed while accelerating)
+    STUCK = "stuck"
 
     @property
     def group(self) -> str:
@@ -83,6 +91,10 @@ _GROUPS = {
     RejectReason.COUNTER_SYNC: "e2e",
     RejectReason.NOT_FINITE: "value",
     RejectReason.OUT_OF_RANGE: "value",
+    RejectReason.WHEEL_FAULT: "value",
+    RejectReason.INNOVATION: "value",
+    RejectReason.IMPLAUSIBLE: "value",
+    RejectReason.STUCK: "value",
 }
 _COUNTER_REJECT = {
     CounterVerdict.REPEATED: RejectReason.COUNTER_REPEATED,

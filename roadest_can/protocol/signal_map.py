@@ -276,7 +276,22 @@ def signal_map_from_mapping(
 
 
 def load_signal_map(path: str | os.PathLike[str]) -> SignalMap:
-    """Read and validate the signal-map YAML file at ``path``."""
+    """Read and validate the one-wheel signal-map YAML file at ``path``."""
+    signal_map = load_any_signal_map(path)
+    if isinstance(signal_map, VehicleSignalMap):
+        raise ConfigError(path, "wheel_speeds", "a vehicle map (per-wheel inputs), not a one-wheel map")
+    return signal_map
+
+
+def load_any_signal_map(path: str | os.PathLike[str]) -> SignalMap | VehicleSignalMap:
+    """Read a signal map: a vehicle map when it has ``wheel_speeds``, else a one-wheel map."""
+    data = _read_yaml(path)
+    if isinstance(data, Mapping) and "wheel_speeds" in data:
+        return vehicle_signal_map_from_mapping(data, path)
+    return signal_map_from_mapping(data, path)
+
+
+def _read_yaml(path: str | os.PathLike[str]) -> Any:
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
@@ -288,4 +303,223 @@ def load_signal_map(path: str | os.PathLike[str]) -> SignalMap:
         mark = getattr(exc, "problem_mark", None)
         item = f"line {mark.line + 1}" if mark is not None else "YAML"
         raise ConfigError(path, item, f"invalid YAML: {getattr(exc, 'problem', exc)}") from exc
-    return signal_map_from_mapping(data, path)
+    return data
+
+
+# ------------------------------------------------------------------------------ vehicle maps
+#: wheel-speed units: (factor, angular). Linear units give m/s at the wheel as the ABS ECU
+#: computed it with its nominal radius; angular ones are multiplied by the profile's radius.
+WHEEL_UNITS: dict[str, tuple[float, bool]] = {
+    "km/h": (1.0 / 3.6, False),
+    "m/s": (1.0, False),
+    "rpm": (2.0 * math.pi / 60.0, True),
+    "rad/s": (1.0, True),
+}
+ACCEL_UNITS = {"m/s^2": 1.0, "m/s2": 1.0, "g": 9.80665}
+FORCE_UNITS = {"N": 1.0, "kN": 1000.0}
+SPEED_UNITS = {"km/h": 1.0 / 3.6, "m/s": 1.0}
+#: the inputs of a vehicle map and their unit tables (``wheel_*`` use :data:`WHEEL_UNITS`)
+VEHICLE_KINDS: dict[str, dict[str, float]] = {
+    "accel_x": ACCEL_UNITS,
+    "drive_force": FORCE_UNITS,
+    "drive_torque": TORQUE_UNITS,
+    "brake_pressed": {"bool": 1.0},
+    "brake_pressure": {"bar": 1.0, "raw": 1.0},
+    "vehicle_speed": SPEED_UNITS,
+}
+WHEEL_KINDS = ("wheel_fl", "wheel_fr", "wheel_rl", "wheel_rr")
+_VEHICLE_TOP_KEYS = {"dbc", "dbc_strict", "vehicle", "wheel_speeds"} | set(VEHICLE_KINDS)
+_VEHICLE_INPUT_KEYS = {"message", "signal", "unit", "counter", "checksum", "period_s", "range"}
+_EXTRA_KEYS = {
+    "wheel": {"fault_signal"},
+    "drive_torque": {"gear_ratio", "gear_signal", "gear_ratios", "efficiency"},
+    "brake_pressure": {"gain"},
+}
+
+
+@dataclass(frozen=True)
+class VehicleInput:
+    """One signal of a vehicle map: SI value = ``factor_to_si`` x decoded value.
+
+    Wheel speeds with ``angular`` units are multiplied by the profile's rolling radius in the
+    gate; ``low``/``high`` bound the decoded value (the map's ``range``, else the DBC's).
+    """
+
+    kind: str
+    message: str
+    signal: str
+    unit: str
+    factor_to_si: float
+    low: float
+    high: float
+    angular: bool = False
+    fault_signal: str | None = None  #: wheel: a non-zero value marks the wheel speed invalid
+    #: drive torque: overall ratio engine -> wheels (fixed) ...
+    gear_ratio: float | None = None
+    #: ... or a gear signal in the same message and the overall ratio of each gear value
+    gear_signal: str | None = None
+    gear_ratios: tuple[tuple[int, float], ...] = ()
+    counter: CounterSpec | None = None
+    checksum: ChecksumSpec | None = None
+    period_s: float | None = None
+
+
+@dataclass(frozen=True)
+class VehicleSignalMap:
+    """A map of a production car's bus: per-wheel speeds, acceleration, drive, brake, speed."""
+
+    source: str
+    dbc_path: Path
+    database: Database
+    #: vehicle profile named by the map (path or name; None: the gateway config's)
+    vehicle: str | None
+    inputs: tuple[VehicleInput, ...]
+
+    def kinds(self) -> tuple[str, ...]:
+        return tuple(i.kind for i in self.inputs)
+
+    def wheel_kinds(self) -> tuple[str, ...]:
+        return tuple(i.kind for i in self.inputs if i.kind in WHEEL_KINDS)
+
+    def get(self, kind: str) -> VehicleInput | None:
+        for inp in self.inputs:
+            if inp.kind == kind:
+                return inp
+        return None
+
+    def by_message(self) -> dict[str, tuple[VehicleInput, ...]]:
+        out: dict[str, list[VehicleInput]] = {}
+        for inp in self.inputs:
+            out.setdefault(inp.message, []).append(inp)
+        return {name: tuple(group) for name, group in out.items()}
+
+
+def _vehicle_input(
+    read: _Reader, value: Any, kind: str, key: str, db: Database, dbc: Path
+) -> VehicleInput:
+    group = "wheel" if kind in WHEEL_KINDS else kind
+    spec = read.mapping(value, key, _VEHICLE_INPUT_KEYS | _EXTRA_KEYS.get(group, set()))
+    message = _message(
+        read, db, read.string(spec.get("message"), f"{key}.message"), f"{key}.message", dbc
+    )
+    name = read.string(spec.get("signal"), f"{key}.signal")
+    _signal_names(read, message, [name], f"{key}.signal", dbc)
+    units = {u: f for u, (f, _) in WHEEL_UNITS.items()} if group == "wheel" else VEHICLE_KINDS[kind]
+    unit = read.string(spec.get("unit", "bool" if kind == "brake_pressed" else None), f"{key}.unit")
+    if unit not in units:
+        raise read.fail(f"{key}.unit", f"unknown {unit!r} (known: {', '.join(units)})")
+    factor = units[unit]
+    angular = group == "wheel" and WHEEL_UNITS[unit][1]
+    signal = message.get_signal_by_name(name)
+    low = -math.inf if signal.minimum is None else float(signal.minimum)
+    high = math.inf if signal.maximum is None else float(signal.maximum)
+    if "range" in spec:
+        rng = spec["range"]
+        if not isinstance(rng, list) or len(rng) != 2:
+            raise read.fail(f"{key}.range", f"expected [low, high], got {rng!r}")
+        low = read.number(rng[0], f"{key}.range[0]", positive=False)
+        high = read.number(rng[1], f"{key}.range[1]", positive=False)
+        if not low < high:
+            raise read.fail(f"{key}.range", "need low < high")
+    fault = spec.get("fault_signal")
+    if fault is not None:
+        fault = read.string(fault, f"{key}.fault_signal")
+        _signal_names(read, message, [fault], f"{key}.fault_signal", dbc)
+    gear_ratio = gear_signal = None
+    gear_ratios: tuple[tuple[int, float], ...] = ()
+    if kind == "drive_torque":
+        efficiency = read.number(spec.get("efficiency", 1.0), f"{key}.efficiency")
+        if efficiency > 1.0:
+            raise read.fail(f"{key}.efficiency", "must be in (0, 1]")
+        factor *= efficiency
+        if ("gear_ratio" in spec) == ("gear_signal" in spec):
+            raise read.fail(f"{key}.gear_ratio", "give either gear_ratio or gear_signal")
+        if "gear_ratio" in spec:
+            gear_ratio = read.number(spec["gear_ratio"], f"{key}.gear_ratio")
+        else:
+            gear_signal = read.string(spec["gear_signal"], f"{key}.gear_signal")
+            _signal_names(read, message, [gear_signal], f"{key}.gear_signal", dbc)
+            ratios = read.mapping(spec.get("gear_ratios"), f"{key}.gear_ratios",
+                                  {str(k) for k in (spec.get("gear_ratios") or {})})  # fmt: skip
+            if not ratios:
+                raise read.fail(f"{key}.gear_ratios", "needed with gear_signal: {gear value: ratio}")
+            pairs = []
+            for gear, ratio in ratios.items():
+                try:
+                    gear_value = int(gear)
+                except (TypeError, ValueError):
+                    raise read.fail(f"{key}.gear_ratios.{gear}", "gear values are integers") from None
+                pairs.append((gear_value, read.number(ratio, f"{key}.gear_ratios.{gear}")))
+            gear_ratios = tuple(sorted(pairs))
+    if kind == "brake_pressure":
+        factor *= read.number(spec.get("gain", 1.0), f"{key}.gain")
+    period = spec.get("period_s")
+    return VehicleInput(
+        kind=kind,
+        message=message.name,
+        signal=name,
+        unit=unit,
+        factor_to_si=factor,
+        low=low,
+        high=high,
+        angular=angular,
+        fault_signal=fault,
+        gear_ratio=gear_ratio,
+        gear_signal=gear_signal,
+        gear_ratios=gear_ratios,
+        counter=_counter(read, spec.get("counter"), f"{key}.counter", message, dbc),
+        checksum=_checksum(read, spec.get("checksum"), f"{key}.checksum", message, dbc),
+        period_s=None if period is None else read.number(period, f"{key}.period_s"),
+    )
+
+
+def vehicle_signal_map_from_mapping(
+    data: Any, source: str | os.PathLike[str], base_dir: str | os.PathLike[str] | None = None
+) -> VehicleSignalMap:
+    """Build and validate a :class:`VehicleSignalMap`; ``source`` names it in errors.
+
+    Inputs that share a message must agree on its counter, checksum and period rules.
+    """
+    read = _Reader(str(source))
+    top = read.mapping(data, "", _VEHICLE_TOP_KEYS)
+    if top.get("dbc") is None:
+        raise read.fail("dbc", "missing")
+    base = Path(base_dir if base_dir is not None else Path(source).parent)
+    dbc = Path(read.string(top["dbc"], "dbc"))
+    if not dbc.is_absolute():
+        dbc = base / dbc
+    strict = top.get("dbc_strict", True)
+    if not isinstance(strict, bool):
+        raise read.fail("dbc_strict", f"expected true or false, got {strict!r}")
+    db = load_dbc(dbc, strict=strict)
+    vehicle = top.get("vehicle")
+    if vehicle is not None:
+        vehicle = read.string(vehicle, "vehicle")
+        if vehicle.endswith((".yaml", ".yml")) and not Path(vehicle).is_absolute():
+            vehicle = str(base / vehicle)
+    wheels = read.mapping(top.get("wheel_speeds"), "wheel_speeds", {"fl", "fr", "rl", "rr"})
+    if not wheels:
+        raise read.fail("wheel_speeds", "needs at least one of fl, fr, rl, rr")
+    inputs = []
+    for wheel in ("fl", "fr", "rl", "rr"):
+        if wheels.get(wheel) is not None:
+            key = f"wheel_speeds.{wheel}"
+            inputs.append(_vehicle_input(read, wheels[wheel], f"wheel_{wheel}", key, db, dbc))
+    if not inputs:
+        raise read.fail("wheel_speeds", "needs at least one of fl, fr, rl, rr")
+    for kind in VEHICLE_KINDS:
+        if top.get(kind) is not None:
+            inputs.append(_vehicle_input(read, top[kind], kind, kind, db, dbc))
+    if any(i.kind == "drive_force" for i in inputs) and any(i.kind == "drive_torque" for i in inputs):
+        raise read.fail("drive_torque", "give drive_force or drive_torque, not both")
+    rules: dict[str, tuple[str, Any]] = {}
+    for inp in inputs:
+        rule = (inp.counter, inp.checksum, inp.period_s)
+        if inp.message in rules and rules[inp.message][1] != rule:
+            raise read.fail(
+                inp.kind if inp.kind not in WHEEL_KINDS else f"wheel_speeds.{inp.kind[6:]}",
+                f"counter/checksum/period_s differ from {rules[inp.message][0]}'s for message "
+                f"{inp.message}",
+            )
+        rules.setdefault(inp.message, (inp.kind, rule))
+    return VehicleSignalMap(str(source), dbc, db, vehicle, tuple(inputs))

@@ -1,0 +1,310 @@
+"""The gateway core of a vehicle map: per-wheel inputs in, the vehicle estimator, frames out.
+
+The same contract as :class:`~roadest_can.gateway.core.GatewayCore` (``on_frame``, ``tick``,
+``last``, ``snapshot``/``restore``, the counters the daemon reads), so the live daemon and replay
+run it unchanged. Wheel-speed frames are estimator steps at their own timestamps; the other
+inputs (acceleration, brake, drive force) are held from their last frame while fresh. Every
+speed, force and slip uses the selected :class:`~roadest_can.vehicle.profile.VehicleProfile`.
+
+Status (``docs/vehicle.md``): SENSOR_TIMEOUT while the wheel speeds are stale; DEGRADED while a
+mapped wheel or the accelerometer is missing, dropped or implausible, the brake signal is stuck,
+the force likelihood does not fit (windowed NIS) or theta rests on a limit of the profile's
+range; LOW_EXCITATION while slip and force cannot tell the road classes apart (theta and class
+are then the last confident ones, with their age); CONVERGING while excited but not yet
+confident; OK otherwise.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import can
+
+from roadest_can.errors import InvalidInputError
+from roadest_can.frame import Frame
+from roadest_can.gateway.config import OutputConfig
+from roadest_can.gateway.core import Estimate
+from roadest_can.protocol.codec import Encoder
+from roadest_can.protocol.gate import RejectReason
+from roadest_can.protocol.ratelimit import RateLimitedLog
+from roadest_can.protocol.status import Status, worst
+from roadest_can.protocol.vehicle_gate import VehicleGate, VehicleSample
+from roadest_can.vehicle.estimator import WHEEL_KIND, VehicleEstimator, VehicleInputs
+from roadest_can.vehicle.profile import VehicleProfile, Wheel
+from roadest_can.vehicle.road_class import RoadClass, classify_theta
+
+log = logging.getLogger(__name__)
+
+KIND_WHEEL = {kind: wheel for wheel, kind in WHEEL_KIND.items()}
+#: s a wheel may be missing from the frames (fault bit, range) before the status says DEGRADED
+WHEEL_MISSING_S = 0.5
+
+
+@dataclass(frozen=True)
+class RoadCondition:
+    """What goes into RoadCondition (0x302) and the extra CSV columns of replay."""
+
+    road_class: RoadClass
+    confidence: float
+    theta_age_s: float
+    tyre_force_n: float
+    slip_driven: float
+    nis: float
+    degraded: tuple[str, ...] = ()  #: why the status is DEGRADED (empty otherwise)
+
+
+class VehicleCore:
+    """Vehicle gate + vehicle estimator + output scheduling, driven by explicit time."""
+
+    csv_extra_fields = ("road_class", "confidence", "theta_age_s", "tyre_force_n",
+                        "slip_driven", "nis", "degraded")  # fmt: skip
+
+    def __init__(
+        self,
+        gate: VehicleGate,
+        estimator: VehicleEstimator,
+        profile: VehicleProfile,
+        outputs: OutputConfig,
+        encoder: Encoder | None = None,
+    ) -> None:
+        self.gate = gate
+        self.estimator = estimator
+        self.profile = profile
+        self.outputs = outputs
+        self.encoder = encoder or Encoder()
+        self._pending: list[VehicleSample] = []
+        self._inputs = VehicleInputs()
+        self._input_t: dict[str, float] = {}
+        self._wheel_seen: dict[Wheel, float] = {}
+        self._t_start: float | None = None
+        self._next_estimate_s: float | None = None
+        self._next_status_s: float | None = None
+        lo, hi = profile.theta_range
+        self._held_theta = min(max(1.0, lo), hi)
+        self._held_class = classify_theta(self._held_theta, profile.tyre.mu_s)
+        self._held_since: float | None = None
+        self._counted = (0, 0, 0)
+        self.estimator_errors = 0
+        self.restarts = 0
+        self.overruns = 0  #: loop overruns, reported by the daemon (replay has none)
+        self.bus_healthy = True  #: set by the daemon from its bus link
+        self.last: Estimate | None = None
+        self.last_condition: RoadCondition | None = None
+        self.status_seconds: dict[Status, float] = dict.fromkeys(Status, 0.0)
+        self._last_tick_s: float | None = None
+        self._warn = RateLimitedLog(log, 5.0)
+
+    # -- state file -------------------------------------------------------------------------------
+    def restore(self, snapshot: dict[str, Any]) -> None:
+        """Start from a saved estimate: its confident theta is held until the next one."""
+        if snapshot.get("kind") == "vehicle_ekf":
+            lo, hi = self.profile.theta_range
+            self._held_theta = min(max(float(snapshot["theta"]), lo), hi)
+            self._held_class = classify_theta(self._held_theta, self.profile.tyre.mu_s)
+
+    def snapshot(self) -> dict[str, Any] | None:
+        return {"kind": "vehicle_ekf", "theta": self._held_theta}
+
+    # -- input ------------------------------------------------------------------------------------
+    def on_frame(self, frame: can.Message | Frame) -> None:
+        sample = self.gate.process(frame)
+        if sample is not None:
+            self._pending.append(sample)
+
+    # -- tick -------------------------------------------------------------------------------------
+    def tick(self, t_s: float) -> list[can.Message]:
+        """Run the estimator on the samples up to ``t_s``; return the frames due at ``t_s``."""
+        pending, self._pending = self._pending, []
+        if any(pending[k].t_s < pending[k - 1].t_s for k in range(1, len(pending))):
+            pending.sort(key=lambda s: s.t_s)
+        for sample in pending:
+            self._apply(sample)
+        self._count_estimator_rejections(t_s)
+        if self._last_tick_s is not None and self.last is not None:
+            self.status_seconds[self.last.status] += t_s - self._last_tick_s
+        self._last_tick_s = t_s
+        out: list[can.Message] = []
+        if self._next_estimate_s is None:
+            self._next_estimate_s = t_s
+            self._next_status_s = t_s
+        if t_s >= self._next_estimate_s:
+            self._next_estimate_s = _next_due(
+                self._next_estimate_s, self.outputs.road_estimate_period_s, t_s
+            )
+            estimate, condition = self._estimate(t_s)
+            self.last, self.last_condition = estimate, condition
+            out.append(self.encoder.road_estimate(
+                t_s, estimate.theta, estimate.mu_max, estimate.v_est_m_s,
+                estimate.friction_force_n, estimate.slip, estimate.status,
+            ))  # fmt: skip
+            out.append(self.encoder.road_condition(
+                t_s, condition.road_class.value, condition.confidence, condition.theta_age_s,
+                condition.tyre_force_n, condition.slip_driven,
+            ))  # fmt: skip
+        assert self._next_status_s is not None
+        if t_s >= self._next_status_s:
+            self._next_status_s = _next_due(
+                self._next_status_s, self.outputs.estimator_status_period_s, t_s
+            )
+            groups = self.gate.rejections_by_group()
+            last = self.last
+            out.append(self.encoder.estimator_status(
+                t_s,
+                last.theta_std if last is not None else 0.0,
+                last.innovation if last is not None else 0.0,
+                groups["format"], groups["e2e"], groups["value"], self.overruns,
+            ))  # fmt: skip
+        if self.outputs.fd:
+            for msg in out:
+                msg.is_fd = True
+                msg.bitrate_switch = True
+        return out
+
+    def csv_extra(self) -> list[str]:
+        c = self.last_condition
+        if c is None:
+            return [""] * len(self.csv_extra_fields)
+        return [c.road_class.name, f"{c.confidence:.4f}", f"{c.theta_age_s:.3f}",
+                f"{c.tyre_force_n:.1f}", f"{c.slip_driven:.6f}", f"{c.nis:.3f}",
+                ";".join(c.degraded)]  # fmt: skip
+
+    # -- internals --------------------------------------------------------------------------------
+    def _apply(self, sample: VehicleSample) -> None:
+        values = sample.values
+        t_s = sample.t_s
+        if self._t_start is None:
+            self._t_start = t_s
+        wheels: dict[Wheel, float] = {}
+        for kind, value in values.items():
+            wheel = KIND_WHEEL.get(kind)
+            if wheel is not None:
+                wheels[wheel] = value
+                self._wheel_seen[wheel] = t_s
+            else:
+                self._input_t[kind] = t_s
+                if kind == "accel_x":
+                    self._inputs.accel_m_s2 = value
+                elif kind in ("drive_force", "drive_torque"):
+                    # a torque at the wheels (signal x ratio) becomes a force at the driven radius
+                    if kind == "drive_torque":
+                        value /= self.profile.wheel_radius(self.estimator.driven_wheels[0])
+                    self._inputs.drive_force_n = value
+                elif kind == "brake_pressed":
+                    self._inputs.brake_pressed = value != 0.0
+                elif kind == "brake_pressure":
+                    self._inputs.brake_pressure = value
+        if not wheels:
+            return
+        inputs = self._fresh_inputs(t_s)
+        try:
+            if self.estimator.t_s is not None and t_s - self.estimator.t_s > self.outputs.max_gap_s:
+                self.restarts += 1  # a long gap: speed and calibration start over, theta is kept
+                self.estimator.restart_keeping_road()
+            self.estimator.step(t_s, wheels, inputs)
+        except InvalidInputError as exc:
+            self.estimator_errors += 1
+            self._warn.warning("estimator", t_s, "vehicle estimator rejected an input: %s", exc)
+
+    def _fresh_inputs(self, t_s: float) -> VehicleInputs:
+        gate = self.gate
+        src = self._inputs
+        return VehicleInputs(
+            accel_m_s2=src.accel_m_s2 if gate.fresh("accel_x", t_s) else None,
+            drive_force_n=src.drive_force_n
+            if gate.fresh("drive_force", t_s) or gate.fresh("drive_torque", t_s) else None,
+            brake_pressed=src.brake_pressed if gate.fresh("brake_pressed", t_s) else None,
+            brake_pressure=src.brake_pressure if gate.fresh("brake_pressure", t_s) else None,
+        )
+
+    def _count_estimator_rejections(self, t_s: float) -> None:
+        c = self.estimator.counters
+        now = (c.innovation_rejects, c.implausible_accel, c.brake_stuck)
+        for reason, new, old in zip(
+            (RejectReason.INNOVATION, RejectReason.IMPLAUSIBLE, RejectReason.STUCK),
+            now, self._counted, strict=True,
+        ):  # fmt: skip
+            if new > old:
+                self.gate.rejections[reason] += new - old
+                self._warn.warning(reason, t_s, "vehicle input %s (%d so far)", reason.value, new)
+        self._counted = now
+
+    def degraded_reasons(self, t_s: float) -> list[str]:
+        """Why the inputs are not all usable at ``t_s`` (empty: they are)."""
+        gate = self.gate
+        est = self.estimator
+        reasons = []
+        if not self.bus_healthy:
+            reasons.append("bus")
+        for kind in gate.wheel_kinds:  # a mapped wheel missing (fault bit, range, absent) too long
+            seen = self._wheel_seen.get(KIND_WHEEL[kind])
+            if seen is None or t_s - seen > WHEEL_MISSING_S:
+                reasons.append(f"{kind} missing")
+        if not gate.has("accel_x"):
+            reasons.append("no accel_x")
+        elif not gate.fresh("accel_x", t_s):
+            reasons.append("accel_x stale")
+        elif not est.accel_ok:
+            reasons.append("accel_x implausible")
+        if not est.brake_signal_ok:
+            reasons.append("brake signal stuck")
+        if not est.model_fits:
+            reasons.append("model misfit (NIS)")
+        if est.at_limit:
+            reasons.append("theta at a range limit")
+        return reasons
+
+    def _input_status(self, t_s: float) -> Status:
+        if not any(self.gate.fresh(k, t_s) for k in self.gate.wheel_kinds):
+            return Status.SENSOR_TIMEOUT
+        return Status.DEGRADED if self.degraded_reasons(t_s) else Status.OK
+
+    def _estimate(self, t_s: float) -> tuple[Estimate, RoadCondition]:
+        est = self.estimator
+        profile = self.profile
+        input_status = self._input_status(t_s)
+        if not est._started:
+            status = worst(input_status, Status.CONVERGING)
+        else:
+            if not est.excited(t_s):
+                excitation = Status.LOW_EXCITATION
+            elif est.confidence < est.config.confidence_ok:
+                excitation = Status.CONVERGING
+            else:
+                excitation = Status.OK
+            status = worst(input_status, excitation)
+        if status is Status.OK:
+            self._held_theta = est.theta
+            self._held_class = est.road_class
+            self._held_since = t_s
+        theta = self._held_theta
+        since = self._held_since if self._held_since is not None else self._t_start
+        age = t_s - since if since is not None else 0.0
+        driven = list(est.driven_wheels)
+        slip = sum(est.wheels[w].slip for w in driven) / len(driven) if driven else 0.0
+        v = est.v_m_s
+        r_driven = profile.wheel_radius(driven[0]) if driven else profile.wheel_radius(Wheel.FL)
+        omega = v * (1.0 + slip) / r_driven
+        force = est.force_n
+        values = (theta, v, force, slip, omega)
+        if not all(math.isfinite(q) for q in values):
+            status = Status.FAULT
+            theta, v, force, slip, omega = (q if math.isfinite(q) else 0.0 for q in values)
+        estimate = Estimate(
+            t_s, theta, est.theta_std, profile.mu_max(theta), v, omega, force, slip,
+            0.0, status,
+        )  # fmt: skip
+        reasons = tuple(self.degraded_reasons(t_s)) if status is Status.DEGRADED else ()
+        condition = RoadCondition(
+            self._held_class, est.confidence, age, force, slip, est.nis_mean, reasons
+        )
+        return estimate, condition
+
+
+def _next_due(due_s: float, period_s: float, now_s: float) -> float:
+    due_s += period_s
+    if due_s <= now_s:
+        due_s += (math.floor((now_s - due_s) / period_s) + 1) * period_s
+    return due_s

@@ -1,0 +1,574 @@
+"""The vehicle-level estimator (``kind: vehicle_ekf``): theta from a production car's own bus.
+
+Plain Python and numpy (not compiled). Three parts, each small enough to check by hand
+(``docs/estimators.md``, "Vehicle mode", gives the equations and what is observable when):
+
+1. **Speed filter** (EKF, state ``(v, b)``): ``v' = a_x - b`` with the accelerometer ``a_x`` as
+   input and ``b`` (bias + g sin grade) a random walk; the reference wheels (the undriven axle,
+   or every wheel on an all-wheel-drive car) are measurements ``k_i w_i = v (1 + s_i)`` with the
+   small-slip prediction ``s_i = mu_i / C0`` and its uncertainty in ``R``. Each wheel's innovation
+   is chi-square gated (``NIS > chi2_gate``: dropped, counted ``INNOVATION``). While every wheel
+   is braked the accelerometer bridges (the reference's R grows with its expected slip).
+2. **Rolling-radius ratios** ``k_i``: calibrated online while coasting (no brake, small force,
+   straight speed above ``calib_min_speed_m_s``) as an exponentially weighted mean of
+   ``w_ref / w_i``, normalised so that the reference wheels' mean ratio is 1.
+3. **Theta** on a grid (a point-mass Bayes filter, exact in one dimension): each driven (or
+   braked) wheel gives ``mu_i = F_i / N_i`` from the force (drive-force signal corrected by an
+   online offset, else ``m (a_x - bias) + drag + rolling``) and the load transfer; its likelihood
+   on the grid is the LuGre steady state ``mu_ss(theta; v_r, v_w)`` of eq. (6) (``z' = 0``: the
+   bristle time constant ``L / (kappa v)`` is below 15 ms above 15 m/s) with white noise plus a
+   systematic part that no averaging removes. Between samples the posterior is mixed with the
+   prior at rate ``theta_mix_per_s`` (the random walk of theta, the PI-EKF's integral gain in
+   this filter: tuned for the ISE of eq. (20), ``scripts/vehicle_sweep.py``).
+
+The road class is the most probable class of the posterior and ``confidence`` its probability.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from roadest_can.errors import ConfigError, InvalidInputError
+from roadest_can.typed_config import build
+from roadest_can.vehicle.profile import GRAVITY_M_S2, VehicleProfile, Wheel
+from roadest_can.vehicle.road_class import MU_BANDS, RoadClass, classify_theta
+
+WHEEL_KIND = {Wheel.FL: "wheel_fl", Wheel.FR: "wheel_fr", Wheel.RL: "wheel_rl", Wheel.RR: "wheel_rr"}
+
+
+@dataclass(frozen=True)
+class VehicleEkfConfig:
+    """Settings of the vehicle estimator (the ``estimator:`` section with ``kind: vehicle_ekf``)."""
+
+    kind: str = "vehicle_ekf"
+    #: (m/s)^2, wheel-speed noise of one wheel (quantisation 0.01 km/h plus tyre/road jitter)
+    wheel_noise_var: float = 4e-4
+    #: (m/s^2)^2/s, random-walk density of the accelerometer bias + grade term b
+    q_bias: float = 2e-3
+    #: (m/s^2)^2, accelerometer white noise (enters v' as process noise, times dt)
+    accel_noise_var: float = 0.05
+    #: m/s^2, prior of the accelerometer bias used in the force (grade is physics: kept)
+    accel_bias_m_s2: float = 0.0
+    #: chi-square gate of a wheel-speed innovation (1 dof; 10.83 is p = 0.001)
+    chi2_gate: float = 10.83
+    #: relative uncertainty of the small-slip prediction of a reference wheel
+    slip_model_rel: float = 1.0
+    #: share of the braking force on the front axle (a brake balance of a passenger car)
+    brake_front_share: float = 0.68
+    #: m/s^2: a deceleration by the tyres beyond this is a service braking (all four wheels),
+    #: pedal or not (ACC and ESP brake without the pedal); below, engine braking (driven axle)
+    engine_brake_max_m_s2: float = 0.5
+    #: m/s^2 and s: the pedal reported pressed while the tyres accelerate the car by more than
+    #: this for this long is a stuck brake signal
+    stuck_accel_m_s2: float = 0.5
+    stuck_after_s: float = 1.0
+    #: theta grid size (log-spaced over the profile's theta_range)
+    grid_points: int = 40
+    #: 1/s, mixing rate of the theta posterior with its prior (random walk of theta)
+    theta_mix_per_s: float = 0.05
+    #: white noise of mu measured from force (accelerometer noise over a frame)
+    mu_noise_std: float = 0.03
+    #: range of the force-scale nuisance, 1/ratio .. ratio: at small slip a force scale is a
+    #: scale of the tyre's slip stiffness, so this covers mass and drive-force calibration
+    #: (5-10 %) and the tyre's own stiffness (wear, pressure, temperature, make: 30-60 %)
+    stiffness_ratio: float = 1.4
+    #: prior std of the measured axle's slip offset against the speed estimate (the
+    #: radius-calibration residual, 0.1-0.2 %, and the speed estimate's slow error)
+    slip_offset_std: float = 0.003
+    slip_offset_points: int = 9
+    #: s, correlation time of the force residuals (one independent sample per this)
+    correlation_s: float = 0.25
+    #: margin below the used friction |F| / (m g) that mu_max may still have (accel noise)
+    mu_proof_margin: float = 0.05
+    #: excitation: the road classes' predicted mu differ by this many noise std
+    excitation_sigmas: float = 3.0
+    #: m/s, below this no slip is computed (standstill and creeping)
+    min_speed_m_s: float = 3.0
+    #: radius calibration: coasting if |mu| below this
+    calib_max_mu: float = 0.03
+    calib_min_speed_m_s: float = 5.0
+    #: s, time constant of the radius-ratio averages
+    calib_tau_s: float = 20.0
+    #: class probability needed for status OK
+    confidence_ok: float = 0.8
+    #: s, excitation seen within this window keeps the estimate "excited"
+    excitation_hold_s: float = 2.0
+    #: windowed NIS of the force likelihood: samples and the mean above which the model misfits
+    nis_window: int = 200
+    nis_max: float = 4.0
+    #: posterior mass in the two end cells of the grid above which theta rests on a limit
+    edge_mass_max: float = 0.3
+    #: s, time constant of the drive-force offset estimate (F_drv - m a)
+    force_offset_tau_s: float = 10.0
+
+    def __post_init__(self) -> None:
+        if self.kind != "vehicle_ekf":
+            raise ConfigError("estimator", "kind", f"expected vehicle_ekf, got {self.kind!r}")
+        if self.grid_points < 8:
+            raise ConfigError("estimator", "grid_points", "must be >= 8")
+        if not 0.0 < self.confidence_ok < 1.0:
+            raise ConfigError("estimator", "confidence_ok", "must be in (0, 1)")
+        if not 0.0 < self.brake_front_share < 1.0:
+            raise ConfigError("estimator", "brake_front_share", "must be in (0, 1)")
+        for name in ("wheel_noise_var", "accel_noise_var", "mu_noise_std", "chi2_gate",
+                     "calib_tau_s", "force_offset_tau_s", "theta_mix_per_s"):  # fmt: skip
+            if not getattr(self, name) > 0:
+                raise ConfigError("estimator", name, "must be > 0")
+
+    @classmethod
+    def from_mapping(cls, mapping: dict[str, object] | None, source: object) -> VehicleEkfConfig:
+        return build(cls, dict(mapping or {}, kind="vehicle_ekf"), source, "estimator")
+
+
+@dataclass
+class VehicleInputs:
+    """The newest value of each non-wheel input (None: not mapped or stale)."""
+
+    accel_m_s2: float | None = None
+    drive_force_n: float | None = None
+    brake_pressed: bool | None = None
+    brake_pressure: float | None = None
+
+
+@dataclass
+class WheelReadout:
+    slip: float = 0.0
+    mu: float = 0.0
+    force_n: float = 0.0
+    used: bool = False
+
+
+@dataclass
+class Counters:
+    innovation_rejects: int = 0
+    implausible_accel: int = 0
+    brake_stuck: int = 0
+
+
+class _ThetaGrid:
+    """The joint posterior of theta and two nuisances on a grid (flattened, theta slowest):
+    a slip offset ``delta`` of the measured axle against the reference (radius calibration
+    residual) and a scale ``fscale`` of the force (mass, drive-force calibration). Marginalising
+    over them is what keeps theta honest: a slip that a 0.3 % radius error explains is no
+    evidence about the road."""
+
+    def __init__(self, theta_range: tuple[float, float], mu_s: float, cfg: VehicleEkfConfig) -> None:
+        n_t, n_d, n_f = cfg.grid_points, cfg.slip_offset_points, 5
+        theta = np.geomspace(theta_range[0], theta_range[1], n_t)
+        delta = np.linspace(-3.0, 3.0, n_d) * cfg.slip_offset_std
+        fscale = np.geomspace(1.0 / cfg.stiffness_ratio, cfg.stiffness_ratio, n_f)
+        self.shape = (n_t, n_d, n_f)
+        self.theta_axis = theta
+        self.theta = np.repeat(theta, n_d * n_f)
+        self.delta = np.tile(np.repeat(delta, n_f), n_t)
+        self.fscale = np.tile(fscale, n_t * n_d)
+        prior_d = np.exp(-0.5 * (delta / cfg.slip_offset_std) ** 2)
+        prior_f = np.full(n_f, 1.0 / n_f)
+        self.classes = np.array([classify_theta(t, mu_s).value for t in theta])
+        # theta's prior: every road class equally likely, log-uniform within a class (a grid
+        # log-uniform over theta would give ice, the widest band in log theta, 37 % up front)
+        prior_t = np.zeros(n_t)
+        for code in set(self.classes.tolist()):
+            members = self.classes == code
+            prior_t[members] = 1.0 / members.sum()
+        prior_t /= prior_t.sum()
+        prior = np.outer(prior_t, np.outer(prior_d / prior_d.sum(), prior_f))
+        self.prior = prior.ravel()
+        self.weights = self.prior.copy()
+        self.nis: list[float] = []
+
+    def theta_marginal(self) -> np.ndarray:
+        return self.weights.reshape(self.shape[0], -1).sum(axis=1)
+
+
+class VehicleEstimator:
+    """Speed, radius ratios and theta of a car from its wheel speeds, acceleration, brake, force.
+
+    ``step(t_s, wheels, inputs)`` with the wheel speeds of one frame (m/s at the circumference
+    as the ABS reports them, by :class:`Wheel`; a missing or dropped wheel is absent).
+    Read-outs: ``v_m_s``, ``theta`` (posterior mean), ``road_class``, ``confidence``,
+    ``excited``, ``model_fits``, ``at_limit``, per-wheel ``wheels``, ``radius_ratio``.
+    """
+
+    def __init__(self, profile: VehicleProfile, config: VehicleEkfConfig | None = None) -> None:
+        self.profile = profile
+        self.config = config = config or VehicleEkfConfig()
+        driven = profile.driven_wheels()
+        undriven = tuple(w for w in Wheel if w not in driven)
+        self.reference_wheels = undriven or tuple(Wheel)
+        self.driven_wheels = driven
+        self.c0 = profile.tyre.slip_stiffness
+        self._grid = _ThetaGrid(profile.theta_range, profile.tyre.mu_s, config)
+        self.counters = Counters()
+        self.reset()
+
+    # ------------------------------------------------------------------ state
+    def reset(self) -> None:
+        self.t_s: float | None = None
+        self.v_m_s = 0.0
+        self.bias_m_s2 = 0.0
+        self.P = [[25.0, 0.0], [0.0, 0.25]]  # (m/s)^2, (m/s^2)^2
+        self.radius_ratio = dict.fromkeys(Wheel, 1.0)
+        self.radius_var = dict.fromkeys(Wheel, 1e-4)
+        self.calibrated_s = 0.0
+        self.wheels = {w: WheelReadout() for w in Wheel}
+        self.force_offset_n = 0.0
+        self.force_n = 0.0
+        self.accel_est_m_s2 = 0.0
+        self.last_excited_s: float | None = None
+        self.braking = False
+        self._stuck_since: float | None = None
+        self._last_pressed: bool | None = None
+        self._smooth: list[float] | None = None  # smoothed (v_r, mu, v_w) of the measured axle
+        self.brake_signal_ok = True
+        self.accel_ok = True
+        self._started = False
+        #: wheels whose speed failed the chi-square gate in the last step
+        self.rejected_wheels: list[Wheel] = []
+        grid = self._grid
+        grid.weights = grid.prior.copy()
+        grid.nis.clear()
+
+    def restart_keeping_road(self) -> None:
+        """After a long gap: speed and bias start over; theta's posterior and the radius
+        ratios are kept (the road and the tyres did not change with the gap)."""
+        weights, ratios, variances = self._grid.weights, self.radius_ratio, self.radius_var
+        nis = list(self._grid.nis)
+        self.reset()
+        self._grid.weights, self.radius_ratio, self.radius_var = weights, ratios, variances
+        self._grid.nis = nis
+
+    # ------------------------------------------------------------------ read-outs
+    @property
+    def theta(self) -> float:
+        return float(np.dot(self._grid.weights, self._grid.theta))
+
+    @property
+    def theta_std(self) -> float:
+        g = self._grid
+        mean = float(np.dot(g.weights, g.theta))
+        return math.sqrt(max(float(np.dot(g.weights, (g.theta - mean) ** 2)), 0.0))
+
+    def class_probabilities(self) -> dict[RoadClass, float]:
+        g = self._grid
+        marginal = g.theta_marginal()
+        return {c: float(marginal[g.classes == c.value].sum()) for c in RoadClass}
+
+    @property
+    def slip_offset(self) -> float:
+        """Posterior mean of the measured axle's slip offset (radius calibration residual)."""
+        return float(np.dot(self._grid.weights, self._grid.delta))
+
+    @property
+    def road_class(self) -> RoadClass:
+        probs = self.class_probabilities()
+        return max(probs, key=lambda c: probs[c])
+
+    @property
+    def confidence(self) -> float:
+        return max(self.class_probabilities().values())
+
+    def excited(self, t_s: float) -> bool:
+        last = self.last_excited_s
+        return last is not None and t_s - last <= self.config.excitation_hold_s
+
+    @property
+    def model_fits(self) -> bool:
+        nis = self._grid.nis
+        if len(nis) < self.config.nis_window // 4:
+            return True
+        return sum(nis) / len(nis) <= self.config.nis_max
+
+    @property
+    def nis_mean(self) -> float:
+        nis = self._grid.nis
+        return sum(nis) / len(nis) if nis else 0.0
+
+    @property
+    def at_limit(self) -> bool:
+        """Theta rests on a limit of the profile's range: the data want it beyond."""
+        w = self._grid.theta_marginal()
+        limit = self.config.edge_mass_max
+        return float(w[:2].sum()) > limit or float(w[-2:].sum()) > limit
+
+    # ------------------------------------------------------------------ step
+    def step(self, t_s: float, wheels: dict[Wheel, float], inputs: VehicleInputs) -> None:
+        """One wheel-speed frame at ``t_s`` (s)."""
+        if not math.isfinite(t_s):
+            raise InvalidInputError(f"t_s = {t_s} is not finite")
+        for wheel, speed in wheels.items():
+            if not math.isfinite(speed):
+                raise InvalidInputError(f"{wheel.name} speed {speed} is not finite")
+        cfg = self.config
+        profile = self.profile
+        self.rejected_wheels = []
+        accel = inputs.accel_m_s2
+        if accel is not None and not math.isfinite(accel):
+            accel = None
+        if not self._started:
+            ref = [wheels[w] for w in self.reference_wheels if w in wheels] or list(wheels.values())
+            if not ref:
+                return
+            self.v_m_s = sum(ref) / len(ref)
+            self.t_s = t_s
+            self._started = True
+            return
+        assert self.t_s is not None
+        dt = t_s - self.t_s
+        if dt < 0:
+            raise InvalidInputError(f"t_s = {t_s} before the estimate's {self.t_s}")
+        # ---- plausibility of the accelerometer against the wheels (item 9)
+        a_used = accel
+        if accel is not None and dt > 0 and abs(accel - self.bias_m_s2 - self.accel_est_m_s2) > 6.0:
+            self.counters.implausible_accel += 1
+            self.accel_ok = False
+            a_used = None
+        elif accel is not None:
+            self.accel_ok = True
+        self._predict(dt, a_used)
+        self.t_s = t_s
+        # ---- forces on the wheels
+        total_force = self._total_force(a_used, inputs)
+        self.force_n = total_force
+        self._brake_state(t_s, total_force, inputs)
+        share = self._force_shares(total_force)
+        a_true = self.accel_est_m_s2
+        for wheel in Wheel:
+            readout = self.wheels[wheel]
+            load = max(profile.normal_load_n_at(wheel, a_true), 0.2 * profile.static_normal_load_n(wheel))
+            readout.force_n = share[wheel]
+            readout.mu = share[wheel] / load
+            readout.used = False
+        # ---- speed: the reference wheels, chi-square gated
+        for wheel in self.reference_wheels:
+            if wheel in wheels:
+                self._update_speed(wheel, wheels[wheel])
+        v = self.v_m_s
+        for wheel, speed in wheels.items():
+            circ = self.radius_ratio[wheel] * speed
+            self.wheels[wheel].slip = (circ - v) / max(abs(v), abs(circ), 0.1)
+        # ---- radius calibration while coasting
+        coasting = (not self.braking and abs(total_force) / (profile.mass_kg * GRAVITY_M_S2)
+                    < cfg.calib_max_mu and v > cfg.calib_min_speed_m_s)  # fmt: skip
+        if coasting and dt > 0:
+            self._calibrate(wheels, dt)
+        # ---- theta
+        if v >= cfg.min_speed_m_s:
+            self._update_theta(wheels, dt)
+
+    # ------------------------------------------------------------------ parts
+    def _predict(self, dt: float, accel: float | None) -> None:
+        cfg = self.config
+        P = self.P
+        if accel is None:  # no accelerometer: v is a random walk driven by the wheels
+            q_v = 4.0 * dt
+            self.accel_est_m_s2 *= math.exp(-dt)
+            P[0][0] += q_v
+            P[1][1] += cfg.q_bias * dt
+            return
+        self.v_m_s += (accel - self.bias_m_s2) * dt
+        self.accel_est_m_s2 = accel - self.bias_m_s2
+        # Phi = [[1, -dt], [0, 1]]
+        p00, p01, p11 = P[0][0], P[0][1], P[1][1]
+        n00 = p00 - 2 * dt * p01 + dt * dt * p11 + cfg.accel_noise_var * dt * dt + 1e-4 * dt
+        n01 = p01 - dt * p11
+        n11 = p11 + cfg.q_bias * dt
+        self.P = [[n00, n01], [n01, n11]]
+
+    def _update_speed(self, wheel: Wheel, speed: float) -> None:
+        cfg = self.config
+        k = self.radius_ratio[wheel]
+        mu = self.wheels[wheel].mu
+        s_pred = mu / self.c0  # small-slip prediction of this wheel's slip
+        h = self.v_m_s * (1.0 + s_pred)
+        y = k * speed
+        e = y - h
+        slip_var = (cfg.slip_model_rel * s_pred * self.v_m_s) ** 2
+        r = cfg.wheel_noise_var * k * k + self.radius_var[wheel] * speed * speed + slip_var
+        P = self.P
+        hv = 1.0 + s_pred
+        s = hv * hv * P[0][0] + r
+        if e * e / s > cfg.chi2_gate:
+            self.counters.innovation_rejects += 1
+            self.rejected_wheels.append(wheel)
+            return
+        k0 = P[0][0] * hv / s
+        k1 = P[0][1] * hv / s
+        self.v_m_s += k0 * e
+        self.bias_m_s2 += k1 * e  # b is seen only through P01 (v' = a_x - b makes it < 0)
+        # Joseph form for H = [hv, 0]: P = (I - K H) P (I - K H)^T + K r K^T
+        a00, a01, a10, a11 = 1 - k0 * hv, 0.0, -k1 * hv, 1.0
+        p00, p01, p11 = P[0][0], P[0][1], P[1][1]
+        t00 = a00 * p00 + a01 * p01
+        t01 = a00 * p01 + a01 * p11
+        t10 = a10 * p00 + a11 * p01
+        t11 = a10 * p01 + a11 * p11
+        n00 = t00 * a00 + t01 * a01 + k0 * k0 * r
+        n01 = t00 * a10 + t01 * a11 + k0 * k1 * r
+        n11 = t10 * a10 + t11 * a11 + k1 * k1 * r
+        self.P = [[n00, n01], [n01, n11]]
+
+    def _total_force(self, accel: float | None, inputs: VehicleInputs) -> float:
+        """Net longitudinal tyre force of all wheels, N (positive drives)."""
+        cfg = self.config
+        p = self.profile
+        v = self.v_m_s
+        if accel is None:
+            return 0.0
+        resist = 0.5 * p.air_density_kg_m3 * p.drag_area_m2 * v * abs(v)
+        if v > 0.5:
+            resist += p.rolling_resistance * p.mass_kg * GRAVITY_M_S2
+        force_ma = p.mass_kg * (accel - cfg.accel_bias_m_s2) + resist
+        drive = inputs.drive_force_n
+        if drive is None or not math.isfinite(drive):
+            return force_ma
+        if not self.braking:  # F_drv and m a both measure the driven axle: learn the offset
+            alpha = min(1.0, (1.0 / 80.0) / cfg.force_offset_tau_s)
+            self.force_offset_n += alpha * ((drive - force_ma) - self.force_offset_n)
+            return drive - self.force_offset_n
+        return force_ma
+
+    def _brake_state(self, t_s: float, force: float, inputs: VehicleInputs) -> None:
+        """Which wheels carry the braking force. The pedal switch is not the whole story: ACC,
+        AEB and ESP brake without it, so a deceleration beyond what the engine and drag give
+        (``engine_brake_max_m_s2``) is a service braking whatever the pedal says. A pedal
+        reported pressed while the car clearly accelerates for ``stuck_after_s`` is a stuck
+        signal: counted, ignored until it changes, status DEGRADED."""
+        cfg = self.config
+        pressed = inputs.brake_pressed
+        decel = -force / self.profile.mass_kg
+        if pressed is not None and pressed != self._last_pressed:
+            self._last_pressed = pressed
+            self.brake_signal_ok = True  # it moved: trust it again
+            self._stuck_since = None
+        if pressed and decel < -cfg.stuck_accel_m_s2 and self.brake_signal_ok:
+            if self._stuck_since is None:
+                self._stuck_since = t_s
+            if t_s - self._stuck_since >= cfg.stuck_after_s:
+                self.brake_signal_ok = False
+                self.counters.brake_stuck += 1
+        elif not pressed:
+            self._stuck_since = None
+        pedal = bool(pressed) and self.brake_signal_ok
+        self.braking = (pedal and force < 0) or decel > cfg.engine_brake_max_m_s2
+
+    def _force_shares(self, force: float) -> dict[Wheel, float]:
+        shares = dict.fromkeys(Wheel, 0.0)
+        if self.braking:
+            front = self.config.brake_front_share
+            for w in Wheel:
+                shares[w] = force * (front if w.axle.value == "front" else 1 - front) / 2.0
+            return shares
+        driven = self.driven_wheels
+        for w in driven:
+            shares[w] = force / len(driven)
+        return shares
+
+    def _calibrate(self, wheels: dict[Wheel, float], dt: float) -> None:
+        cfg = self.config
+        ref = [wheels[w] for w in self.reference_wheels if w in wheels]
+        if len(ref) < len(self.reference_wheels) or any(s <= 0 for s in wheels.values()):
+            return
+        ref_speed = sum(ref) / len(ref)
+        alpha = min(1.0, dt / cfg.calib_tau_s)
+        for wheel, speed in wheels.items():
+            ratio = ref_speed / speed
+            old = self.radius_ratio[wheel]
+            self.radius_ratio[wheel] = old + alpha * (ratio - old)
+            self.radius_var[wheel] = max(
+                (1 - alpha) * self.radius_var[wheel] + alpha * alpha * (ratio - old) ** 2, 1e-7
+            )
+        self.calibrated_s += dt
+
+    def measured_axle(self) -> tuple[Wheel, ...]:
+        """The wheels whose slip and force inform theta now: the driven axle, or the front
+        axle while braking (it carries most of the brake force)."""
+        if self.braking or len(self.driven_wheels) == 4:
+            return (Wheel.FL, Wheel.FR)
+        return self.driven_wheels
+
+    def _update_theta(self, wheels: dict[Wheel, float], dt: float) -> None:
+        cfg = self.config
+        grid = self._grid
+        if dt > 0:  # random walk of theta and the nuisances: mix the posterior with the prior
+            mix = 1.0 - math.exp(-cfg.theta_mix_per_s * dt)
+            grid.weights = (1.0 - mix) * grid.weights + mix * grid.prior
+        axle = [w for w in self.measured_axle() if w in wheels]
+        if not axle:
+            return
+        # frames near zero force are kept: they say nothing about theta but pin the slip offset
+        # (the zero crossing of mu(slip)), without which a saturated slippery curve shifted by
+        # the offset explains a braking as well as a dry road does
+        mu_meas = sum(self.wheels[w].mu for w in axle) / len(axle)
+        tyre = self.profile.tyre
+        v = self.v_m_s
+        v_w_now = sum(self.radius_ratio[w] * wheels[w] for w in axle) / len(axle)
+        # The wheel-speed noise is white from frame to frame while the true slip and force are
+        # smooth: average both over the residual correlation time before the likelihood.
+        # Without it, errors in the slip (the regressor) favour the flat, saturated curves of a
+        # slippery road (their likelihood is narrower for the same residual).
+        alpha = min(1.0, max(dt, 1e-3) / cfg.correlation_s)
+        sm = self._smooth
+        if sm is None or dt > cfg.correlation_s:
+            sm = [v_w_now - v, mu_meas, v_w_now]
+        else:
+            sm[0] += alpha * ((v_w_now - v) - sm[0])
+            sm[1] += alpha * (mu_meas - sm[1])
+            sm[2] += alpha * (v_w_now - sm[2])
+        self._smooth = sm
+        v_r_meas, mu_meas, v_w = sm
+        # the slip offset delta is part of the measured slip: true v_r = v_r,meas - delta |v_w|
+        v_r = v_r_meas - grid.delta * abs(v_w)
+        a = np.sqrt(v_r * v_r + tyre.abs_eps_m_s**2)
+        g = tyre.mu_c + (tyre.mu_s - tyre.mu_c) * np.exp(-np.sqrt(a / tyre.v_s))
+        bristle = tyre.kappa * abs(v_w) / tyre.L
+        denom = grid.theta * (tyre.sigma0 * a / g) + bristle
+        mu_pred = tyre.sigma0 * v_r / denom + tyre.sigma2 * v_r
+        dmu = tyre.sigma0 * bristle / (denom * denom)  # d mu / d v_r at fixed v_w
+        # Only the white part of the slip noise enters R: the speed estimate's own error is
+        # slow (seconds), a bias of v_r like the radius residual, and is the slip-offset
+        # nuisance's to explain; counted per frame its variance (larger for the steep curve of
+        # a dry road) would tilt every frame towards the flat curves of a slippery one
+        var_vr = cfg.wheel_noise_var / len(axle) * alpha / (2.0 - alpha)
+        r = cfg.mu_noise_std**2 + dmu * dmu * var_vr
+        # the force scale f: the true mu is f mu_meas, the noise is the measurement's own
+        resid = mu_meas - mu_pred / grid.fscale
+        r = cfg.mu_noise_std**2 + (dmu / grid.fscale) ** 2 * var_vr
+        loglik = -0.5 * resid * resid / r - 0.5 * np.log(r)
+        w = grid.weights
+        # windowed NIS of the posterior predictive: does the model fit the data at all?
+        mean = float(np.dot(w, mu_pred / grid.fscale))
+        spread = float(np.dot(w, (mu_pred / grid.fscale - mean) ** 2))
+        grid.nis.append((mu_meas - mean) ** 2 / (float(np.dot(w, r)) + spread))
+        if len(grid.nis) > cfg.nis_window:
+            del grid.nis[0]
+        for wheel in axle:
+            self.wheels[wheel].used = True
+        # excitation: the road classes' predictions at this slip differ by more than the noise
+        marginal_pred = mu_pred.reshape(grid.shape[0], -1)[:, grid.shape[1] * grid.shape[2] // 2]
+        per_class = [marginal_pred[grid.classes == c.value] for c in RoadClass]
+        centres = [float(np.median(p)) for p in per_class if p.size]
+        if max(centres) - min(centres) > cfg.excitation_sigmas * math.sqrt(float(np.mean(r))):
+            self.last_excited_s = self.t_s
+        # Residuals of neighbouring frames are correlated (tyre, road texture, driveline
+        # oscillation, model error): at most one independent sample per ``correlation_s``, so
+        # a frame's likelihood counts with weight dt / correlation_s (tempering); else a tiny
+        # model error repeated at 80 Hz would become certainty
+        weight = alpha
+        post = np.log(np.maximum(w, 1e-300)) + weight * loglik
+        # Model-free bound: the tyres have just transmitted |F| / (m g) on average, so the road
+        # gives at least that (less the accelerometer noise): no lower mu_max is possible
+        used = abs(self.force_n) / (self.profile.mass_kg * GRAVITY_M_S2) - cfg.mu_proof_margin
+        if used > 0:
+            post = np.where(self.profile.tyre.mu_s / grid.theta < used, post - 20.0, post)
+        post -= post.max()
+        new = np.exp(post)
+        grid.weights = new / new.sum()
+
+
+def mu_band_label(road_class: RoadClass) -> str:
+    lo, hi = MU_BANDS[road_class]
+    return f"{road_class.name.lower()} (mu_max {lo:g}..{hi:g})"
