@@ -87,6 +87,7 @@ class VehicleCore:
         self._held_class = classify_theta(self._held_theta, profile.tyre.mu_s)
         self._held_since: float | None = None
         self._counted = (0, 0, 0)
+        self._misfit: tuple[float, list[str]] | None = None
         self.estimator_errors = 0
         self.restarts = 0
         self.overruns = 0  #: loop overruns, reported by the daemon (replay has none)
@@ -250,11 +251,18 @@ class VehicleCore:
             reasons.append("accel_x implausible")
         if not est.brake_signal_ok:
             reasons.append("brake signal stuck")
+        misfit = []
         if not est.model_fits:
-            reasons.append("model misfit (NIS)")
+            misfit.append("model misfit (NIS)")
         if est.at_limit:
-            reasons.append("theta at a range limit")
-        return reasons
+            misfit.append("theta at a range limit")
+        if est.nuisance_at_limit:
+            misfit.append("tyre stiffness or slip offset at a range limit")
+        if misfit:  # a model that did not fit this car a moment ago is not trusted at once
+            self._misfit = (t_s, misfit)
+        elif self._misfit is not None and t_s - self._misfit[0] <= est.config.misfit_hold_s:
+            misfit = [f"{m} (held)" for m in self._misfit[1]]
+        return reasons + misfit
 
     def _input_status(self, t_s: float) -> Status:
         if not any(self.gate.fresh(k, t_s) for k in self.gate.wheel_kinds):

@@ -56,6 +56,9 @@ class VehicleEkfConfig:
     chi2_gate: float = 10.83
     #: relative uncertainty of the small-slip prediction of a reference wheel
     slip_model_rel: float = 1.0
+    #: std of a braked reference wheel's slip beyond the small-slip prediction (ABS slips
+    #: 5-15 % on ice): while braking, the speed follows the accelerometer
+    braked_reference_slip_std: float = 0.03
     #: share of the braking force on the front axle (a brake balance of a passenger car)
     brake_front_share: float = 0.68
     #: m/s^2: a deceleration by the tyres beyond this is a service braking (all four wheels),
@@ -69,22 +72,26 @@ class VehicleEkfConfig:
     grid_points: int = 40
     #: 1/s, mixing rate of the theta posterior with its prior (random walk of theta)
     theta_mix_per_s: float = 0.05
+    #: 1/s, mixing rate of the nuisances (tyre stiffness, slip offset: the car, not the road)
+    nuisance_mix_per_s: float = 0.005
+    #: prior spread of the tyre stiffness around the profile's (log-normal, this ratio = 1 std)
+    stiffness_prior_ratio: float = 1.6
     #: white noise of mu measured from force (accelerometer noise over a frame)
     mu_noise_std: float = 0.03
-    #: range of the force-scale nuisance, 1/ratio .. ratio: at small slip a force scale is a
-    #: scale of the tyre's slip stiffness, so this covers mass and drive-force calibration
-    #: (5-10 %) and the tyre's own stiffness (wear, pressure, temperature, make: 30-60 %)
-    stiffness_ratio: float = 1.4
+    #: range of the tyre-stiffness nuisance, 1/ratio .. ratio of the profile's slip stiffness
+    #: (wear, pressure, temperature, make: real tyres span 20-90 per unit slip); at small slip
+    #: it also absorbs a force scale (mass, drive-force calibration)
+    stiffness_ratio: float = 2.5
     #: prior std of the measured axle's slip offset against the speed estimate (the
     #: radius-calibration residual, 0.1-0.2 %, and the speed estimate's slow error)
-    slip_offset_std: float = 0.003
+    slip_offset_std: float = 0.002
     slip_offset_points: int = 9
     #: s, correlation time of the force residuals (one independent sample per this)
     correlation_s: float = 0.25
     #: margin below the used friction |F| / (m g) that mu_max may still have (accel noise)
     mu_proof_margin: float = 0.05
-    #: excitation: the road classes' predicted mu differ by this many noise std
-    excitation_sigmas: float = 3.0
+    #: excitation: one frame's best fits of two road classes differ by this much log-likelihood
+    excitation_nats: float = 2.0
     #: m/s, below this no slip is computed (standstill and creeping)
     min_speed_m_s: float = 3.0
     #: radius calibration: coasting if |mu| below this
@@ -100,7 +107,12 @@ class VehicleEkfConfig:
     nis_window: int = 200
     nis_max: float = 4.0
     #: posterior mass in the two end cells of the grid above which theta rests on a limit
-    edge_mass_max: float = 0.3
+    edge_mass_max: float = 0.5
+    #: posterior mass in an end cell of the slip-offset or stiffness nuisance above which the
+    #: tyre model does not describe the data
+    nuisance_edge_max: float = 0.15
+    #: s that a model misfit (nuisance or theta at a limit, NIS) keeps the status DEGRADED
+    misfit_hold_s: float = 5.0
     #: s, time constant of the drive-force offset estimate (F_drv - m a)
     force_offset_tau_s: float = 10.0
 
@@ -151,7 +163,7 @@ class Counters:
 class _ThetaGrid:
     """The joint posterior of theta and two nuisances on a grid (flattened, theta slowest):
     a slip offset ``delta`` of the measured axle against the reference (radius calibration
-    residual) and a scale ``fscale`` of the force (mass, drive-force calibration). Marginalising
+    residual) and a scale ``fscale`` of the tyre's slip stiffness (the slope, not the peak). Marginalising
     over them is what keeps theta honest: a slip that a 0.3 % radius error explains is no
     evidence about the road."""
 
@@ -166,7 +178,8 @@ class _ThetaGrid:
         self.delta = np.tile(np.repeat(delta, n_f), n_t)
         self.fscale = np.tile(fscale, n_t * n_d)
         prior_d = np.exp(-0.5 * (delta / cfg.slip_offset_std) ** 2)
-        prior_f = np.full(n_f, 1.0 / n_f)
+        prior_f = np.exp(-0.5 * (np.log(fscale) / math.log(cfg.stiffness_prior_ratio)) ** 2)
+        prior_f /= prior_f.sum()
         self.classes = np.array([classify_theta(t, mu_s).value for t in theta])
         # theta's prior: every road class equally likely, log-uniform within a class (a grid
         # log-uniform over theta would give ice, the widest band in log theta, 37 % up front)
@@ -179,6 +192,18 @@ class _ThetaGrid:
         self.prior = prior.ravel()
         self.weights = self.prior.copy()
         self.nis: list[float] = []
+
+    def mixed(self, mix_theta: float, mix_nuisance: float) -> np.ndarray:
+        """The weights after theta's and the nuisances' random walks: each part is mixed with
+        its own prior, the other part's marginal kept."""
+        n_t = self.shape[0]
+        w = self.weights.reshape(n_t, -1)
+        prior = self.prior.reshape(n_t, -1)
+        prior_t = prior.sum(axis=1)
+        prior_n = prior.sum(axis=0)
+        w = (1.0 - mix_theta) * w + mix_theta * np.outer(prior_t, w.sum(axis=0))
+        w = (1.0 - mix_nuisance) * w + mix_nuisance * np.outer(w.sum(axis=1), prior_n)
+        return w.ravel()
 
     def theta_marginal(self) -> np.ndarray:
         return self.weights.reshape(self.shape[0], -1).sum(axis=1)
@@ -222,7 +247,7 @@ class VehicleEstimator:
         self.braking = False
         self._stuck_since: float | None = None
         self._last_pressed: bool | None = None
-        self._smooth: list[float] | None = None  # smoothed (v_r, mu, v_w) of the measured axle
+        self._smooth: list[float] | None = None  # smoothed (slip, mu) of the measured axle
         self.brake_signal_ok = True
         self.accel_ok = True
         self._started = False
@@ -253,9 +278,16 @@ class VehicleEstimator:
         return math.sqrt(max(float(np.dot(g.weights, (g.theta - mean) ** 2)), 0.0))
 
     def class_probabilities(self) -> dict[RoadClass, float]:
+        """Probability of each road class from the best cell of the class (the profile over
+        the nuisances and theta within the class, normalised over the classes). Summing the
+        cells instead would let the class with the most cells that fit (a flat, slippery
+        curve fits a small slip for many slip offsets and stiffnesses) win on volume alone
+        when the data cannot tell the classes apart."""
         g = self._grid
-        marginal = g.theta_marginal()
-        return {c: float(marginal[g.classes == c.value].sum()) for c in RoadClass}
+        best = g.weights.reshape(g.shape[0], -1).max(axis=1)
+        per_class = {c: float(best[g.classes == c.value].max(initial=0.0)) for c in RoadClass}
+        total = sum(per_class.values()) or 1.0
+        return {c: v / total for c, v in per_class.items()}
 
     @property
     def slip_offset(self) -> float:
@@ -290,9 +322,30 @@ class VehicleEstimator:
     @property
     def at_limit(self) -> bool:
         """Theta rests on a limit of the profile's range: the data want it beyond."""
-        w = self._grid.theta_marginal()
+        g = self._grid
+        w = g.theta_marginal()
+        prior = g.prior.reshape(g.shape[0], -1).sum(axis=1)
         limit = self.config.edge_mass_max
-        return float(w[:2].sum()) > limit or float(w[-2:].sum()) > limit
+        for end in (slice(0, 2), slice(-2, None)):
+            mass = float(w[end].sum())
+            if mass > limit and mass > 3.0 * float(prior[end].sum()):
+                return True
+        return False
+
+    @property
+    def nuisance_at_limit(self) -> bool:
+        """The fit needs the tyre stiffness or the slip offset at the end of its range: the
+        profile's tyre does not describe this car (or a force or radius is off by more than
+        the ranges allow), so no road class can be claimed from it."""
+        g = self._grid
+        weights = g.weights.reshape(g.shape)
+        prior = g.prior.reshape(g.shape)
+        for axes in ((0, 2), (0, 1)):
+            post, pri = weights.sum(axis=axes), prior.sum(axis=axes)
+            for end in (0, -1):
+                if float(post[end]) > max(self.config.nuisance_edge_max, 2.0 * float(pri[end])):
+                    return True
+        return False
 
     # ------------------------------------------------------------------ step
     def step(self, t_s: float, wheels: dict[Wheel, float], inputs: VehicleInputs) -> None:
@@ -387,6 +440,8 @@ class VehicleEstimator:
         y = k * speed
         e = y - h
         slip_var = (cfg.slip_model_rel * s_pred * self.v_m_s) ** 2
+        if self.braking:  # every wheel is braked: the accelerometer bridges, the wheels only pull
+            slip_var += (cfg.braked_reference_slip_std * self.v_m_s) ** 2
         r = cfg.wheel_noise_var * k * k + self.radius_var[wheel] * speed * speed + slip_var
         P = self.P
         hv = 1.0 + s_pred
@@ -493,9 +548,11 @@ class VehicleEstimator:
     def _update_theta(self, wheels: dict[Wheel, float], dt: float) -> None:
         cfg = self.config
         grid = self._grid
-        if dt > 0:  # random walk of theta and the nuisances: mix the posterior with the prior
-            mix = 1.0 - math.exp(-cfg.theta_mix_per_s * dt)
-            grid.weights = (1.0 - mix) * grid.weights + mix * grid.prior
+        if dt > 0:  # random walks: theta (the road) fast, the nuisances (the car) slowly
+            grid.weights = grid.mixed(
+                1.0 - math.exp(-cfg.theta_mix_per_s * dt),
+                1.0 - math.exp(-cfg.nuisance_mix_per_s * dt),
+            )
         axle = [w for w in self.measured_axle() if w in wheels]
         if not axle:
             return
@@ -511,20 +568,25 @@ class VehicleEstimator:
         # Without it, errors in the slip (the regressor) favour the flat, saturated curves of a
         # slippery road (their likelihood is narrower for the same residual).
         alpha = min(1.0, max(dt, 1e-3) / cfg.correlation_s)
+        # (the slip ratio is averaged, not the slip speed: at a steady force the ratio is
+        # constant while the speed, and with it v_r, ramps; an average of v_r would lag)
+        slip_now = (v_w_now - v) / max(abs(v_w_now), 0.1)
         sm = self._smooth
         if sm is None or dt > cfg.correlation_s:
-            sm = [v_w_now - v, mu_meas, v_w_now]
+            sm = [slip_now, mu_meas]
         else:
-            sm[0] += alpha * ((v_w_now - v) - sm[0])
+            sm[0] += alpha * (slip_now - sm[0])
             sm[1] += alpha * (mu_meas - sm[1])
-            sm[2] += alpha * (v_w_now - sm[2])
         self._smooth = sm
-        v_r_meas, mu_meas, v_w = sm
+        v_w = v_w_now
+        v_r_meas = sm[0] * abs(v_w)
+        mu_meas = sm[1]
         # the slip offset delta is part of the measured slip: true v_r = v_r,meas - delta |v_w|
         v_r = v_r_meas - grid.delta * abs(v_w)
         a = np.sqrt(v_r * v_r + tyre.abs_eps_m_s**2)
         g = tyre.mu_c + (tyre.mu_s - tyre.mu_c) * np.exp(-np.sqrt(a / tyre.v_s))
-        bristle = tyre.kappa * abs(v_w) / tyre.L
+        # the stiffness nuisance f scales the slope sigma0 L / kappa at zero slip, not the peak
+        bristle = tyre.kappa * abs(v_w) / (tyre.L * grid.fscale)
         denom = grid.theta * (tyre.sigma0 * a / g) + bristle
         mu_pred = tyre.sigma0 * v_r / denom + tyre.sigma2 * v_r
         dmu = tyre.sigma0 * bristle / (denom * denom)  # d mu / d v_r at fixed v_w
@@ -534,24 +596,28 @@ class VehicleEstimator:
         # a dry road) would tilt every frame towards the flat curves of a slippery one
         var_vr = cfg.wheel_noise_var / len(axle) * alpha / (2.0 - alpha)
         r = cfg.mu_noise_std**2 + dmu * dmu * var_vr
-        # the force scale f: the true mu is f mu_meas, the noise is the measurement's own
-        resid = mu_meas - mu_pred / grid.fscale
-        r = cfg.mu_noise_std**2 + (dmu / grid.fscale) ** 2 * var_vr
-        loglik = -0.5 * resid * resid / r - 0.5 * np.log(r)
+        resid = mu_meas - mu_pred
+        r = cfg.mu_noise_std**2 + dmu**2 * var_vr
+        # No -log(r)/2 term: r differs across the grid only through the slip noise, and that
+        # normaliser is the errors-in-variables tilt again (a steep curve's wider predictive
+        # costs it a little in every frame); with the slip averaged it is not information
+        loglik = -0.5 * resid * resid / r
         w = grid.weights
         # windowed NIS of the posterior predictive: does the model fit the data at all?
-        mean = float(np.dot(w, mu_pred / grid.fscale))
-        spread = float(np.dot(w, (mu_pred / grid.fscale - mean) ** 2))
+        mean = float(np.dot(w, mu_pred))
+        spread = float(np.dot(w, (mu_pred - mean) ** 2))
         grid.nis.append((mu_meas - mean) ** 2 / (float(np.dot(w, r)) + spread))
         if len(grid.nis) > cfg.nis_window:
             del grid.nis[0]
         for wheel in axle:
             self.wheels[wheel].used = True
-        # excitation: the road classes' predictions at this slip differ by more than the noise
-        marginal_pred = mu_pred.reshape(grid.shape[0], -1)[:, grid.shape[1] * grid.shape[2] // 2]
-        per_class = [marginal_pred[grid.classes == c.value] for c in RoadClass]
-        centres = [float(np.median(p)) for p in per_class if p.size]
-        if max(centres) - min(centres) > cfg.excitation_sigmas * math.sqrt(float(np.mean(r))):
+        # excitation: this frame alone tells some road classes apart, i.e. the best fit within
+        # one class is worse than within another by ``excitation_nats`` (nuisances included)
+        per_cell = loglik.reshape(grid.shape[0], -1).max(axis=1)
+        per_class = [float(per_cell[grid.classes == c.value].max(initial=-np.inf))
+                     for c in RoadClass]  # fmt: skip
+        finite = [x for x in per_class if x > -np.inf]
+        if finite and max(finite) - min(finite) > cfg.excitation_nats:
             self.last_excited_s = self.t_s
         # Residuals of neighbouring frames are correlated (tyre, road texture, driveline
         # oscillation, model error): at most one independent sample per ``correlation_s``, so
