@@ -1,6 +1,7 @@
 """Replay the shared 2019 RAV4 recording with compact_suv and the RAV4 map; measure and plot.
 
-    .venv/bin/python scripts/vehicle_real_log.py [--log LOG] [--plot docs/figures/rav4_2019_replay.png]
+    .venv/bin/python scripts/vehicle_real_log.py [--log LOG] \
+        [--plot docs/figures/rav4_2019_replay.png]
 
 Prints: the replay summary; v_est against the mean of the four wheel speeds (RMS of the relative
 difference over every estimate with a wheel-speed frame less than 20 ms old); the time share of

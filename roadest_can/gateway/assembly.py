@@ -22,8 +22,10 @@ from roadest_can.vehicle.profile import (
 
 
 def _relative(config: GatewayConfig, path: str) -> str:
-    if Path(path).is_absolute() or config.source.startswith("<") or not path.endswith(
-        (".yaml", ".yml")
+    if (
+        Path(path).is_absolute()
+        or config.source.startswith("<")
+        or not path.endswith((".yaml", ".yml"))
     ):
         return path
     return str(Path(config.source).parent / path)

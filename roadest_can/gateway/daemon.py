@@ -25,9 +25,9 @@ from roadest_can.gateway.assembly import build_core
 from roadest_can.gateway.buslink import BusLink
 from roadest_can.gateway.config import GatewayConfig, load_gateway_config
 from roadest_can.gateway.core import GatewayCore
-from roadest_can.gateway.vehicle_core import VehicleCore
 from roadest_can.gateway.scheduler import DeadlineScheduler, set_timer_slack
 from roadest_can.gateway.state_file import load_state, save_state
+from roadest_can.gateway.vehicle_core import VehicleCore
 from roadest_can.systemd.notify import Notifier, Watchdog
 from roadest_can.systemd.status_file import ServiceState, ServiceStatus, write_status
 
@@ -256,7 +256,7 @@ def config_for(args_config: str | None, bus: str | None) -> tuple[GatewayConfig,
 def apply_vehicle_flags(
     config: GatewayConfig, vehicle: str | None, signal_map: str | None
 ) -> GatewayConfig:
-    """``--vehicle`` and ``--signal-map`` over the config's ``vehicle`` and ``inputs.signal_map``."""
+    """``--vehicle`` and ``--signal-map`` over ``vehicle`` and ``inputs.signal_map``."""
     if vehicle:
         config = config.with_vehicle(vehicle)
     if signal_map:

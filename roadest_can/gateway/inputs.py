@@ -11,9 +11,9 @@ inputs:
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from collections.abc import Callable
 from typing import Any
 
 from roadest_can.pickling import reduce_dataclass

@@ -215,7 +215,8 @@ class VehicleCore:
         return VehicleInputs(
             accel_m_s2=src.accel_m_s2 if gate.fresh("accel_x", t_s) else None,
             drive_force_n=src.drive_force_n
-            if gate.fresh("drive_force", t_s) or gate.fresh("drive_torque", t_s) else None,
+            if gate.fresh("drive_force", t_s) or gate.fresh("drive_torque", t_s)
+            else None,
             brake_pressed=src.brake_pressed if gate.fresh("brake_pressed", t_s) else None,
             brake_pressure=src.brake_pressure if gate.fresh("brake_pressure", t_s) else None,
         )

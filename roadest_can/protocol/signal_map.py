@@ -279,7 +279,9 @@ def load_signal_map(path: str | os.PathLike[str]) -> SignalMap:
     """Read and validate the one-wheel signal-map YAML file at ``path``."""
     signal_map = load_any_signal_map(path)
     if isinstance(signal_map, VehicleSignalMap):
-        raise ConfigError(path, "wheel_speeds", "a vehicle map (per-wheel inputs), not a one-wheel map")
+        raise ConfigError(
+            path, "wheel_speeds", "a vehicle map (per-wheel inputs), not a one-wheel map"
+        )
     return signal_map
 
 
@@ -442,13 +444,17 @@ def _vehicle_input(
             ratios = read.mapping(spec.get("gear_ratios"), f"{key}.gear_ratios",
                                   {str(k) for k in (spec.get("gear_ratios") or {})})  # fmt: skip
             if not ratios:
-                raise read.fail(f"{key}.gear_ratios", "needed with gear_signal: {gear value: ratio}")
+                raise read.fail(
+                    f"{key}.gear_ratios", "needed with gear_signal: {gear value: ratio}"
+                )
             pairs = []
             for gear, ratio in ratios.items():
                 try:
                     gear_value = int(gear)
                 except (TypeError, ValueError):
-                    raise read.fail(f"{key}.gear_ratios.{gear}", "gear values are integers") from None
+                    raise read.fail(
+                        f"{key}.gear_ratios.{gear}", "gear values are integers"
+                    ) from None
                 pairs.append((gear_value, read.number(ratio, f"{key}.gear_ratios.{gear}")))
             gear_ratios = tuple(sorted(pairs))
     if kind == "brake_pressure":
@@ -510,7 +516,9 @@ def vehicle_signal_map_from_mapping(
     for kind in VEHICLE_KINDS:
         if top.get(kind) is not None:
             inputs.append(_vehicle_input(read, top[kind], kind, kind, db, dbc))
-    if any(i.kind == "drive_force" for i in inputs) and any(i.kind == "drive_torque" for i in inputs):
+    if any(i.kind == "drive_force" for i in inputs) and any(
+        i.kind == "drive_torque" for i in inputs
+    ):
         raise read.fail("drive_torque", "give drive_force or drive_torque, not both")
     rules: dict[str, tuple[str, Any]] = {}
     for inp in inputs:

@@ -111,8 +111,9 @@ class _MessageInput:
             if spec.gear_ratio is not None:
                 factor *= spec.gear_ratio
             self.signals.append(
-                _Signal(spec, slot(spec.signal), factor, slot(spec.fault_signal),
-                        slot(spec.gear_signal))  # fmt: skip
+                _Signal(
+                    spec, slot(spec.signal), factor, slot(spec.fault_signal), slot(spec.gear_signal)
+                )  # fmt: skip
             )
         self.counter_index = slot(first.counter.signal if first.counter else None)
         self.checksum_index = slot(first.checksum.signal if first.checksum else None)

@@ -27,7 +27,7 @@ The road class is the most probable class of the posterior and ``confidence`` it
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -36,7 +36,12 @@ from roadest_can.typed_config import build
 from roadest_can.vehicle.profile import GRAVITY_M_S2, VehicleProfile, Wheel
 from roadest_can.vehicle.road_class import MU_BANDS, RoadClass, classify_theta
 
-WHEEL_KIND = {Wheel.FL: "wheel_fl", Wheel.FR: "wheel_fr", Wheel.RL: "wheel_rl", Wheel.RR: "wheel_rr"}
+WHEEL_KIND = {
+    Wheel.FL: "wheel_fl",
+    Wheel.FR: "wheel_fr",
+    Wheel.RL: "wheel_rl",
+    Wheel.RR: "wheel_rr",
+}
 
 
 @dataclass(frozen=True)
@@ -82,6 +87,7 @@ class VehicleEkfConfig:
     #: (wear, pressure, temperature, make: real tyres span 20-90 per unit slip); at small slip
     #: it also absorbs a force scale (mass, drive-force calibration)
     stiffness_ratio: float = 2.5
+    stiffness_points: int = 5
     #: prior std of the measured axle's slip offset against the speed estimate (the
     #: radius-calibration residual, 0.1-0.2 %, and the speed estimate's slow error)
     slip_offset_std: float = 0.002
@@ -163,12 +169,14 @@ class Counters:
 class _ThetaGrid:
     """The joint posterior of theta and two nuisances on a grid (flattened, theta slowest):
     a slip offset ``delta`` of the measured axle against the reference (radius calibration
-    residual) and a scale ``fscale`` of the tyre's slip stiffness (the slope, not the peak). Marginalising
-    over them is what keeps theta honest: a slip that a 0.3 % radius error explains is no
-    evidence about the road."""
+    residual) and a scale ``fscale`` of the tyre's slip stiffness (the slope, not the peak).
+    Marginalising over them is what keeps theta honest: a slip that a 0.3 % radius error
+    explains is no evidence about the road."""
 
-    def __init__(self, theta_range: tuple[float, float], mu_s: float, cfg: VehicleEkfConfig) -> None:
-        n_t, n_d, n_f = cfg.grid_points, cfg.slip_offset_points, 5
+    def __init__(
+        self, theta_range: tuple[float, float], mu_s: float, cfg: VehicleEkfConfig
+    ) -> None:
+        n_t, n_d, n_f = cfg.grid_points, cfg.slip_offset_points, cfg.stiffness_points
         theta = np.geomspace(theta_range[0], theta_range[1], n_t)
         delta = np.linspace(-3.0, 3.0, n_d) * cfg.slip_offset_std
         fscale = np.geomspace(1.0 / cfg.stiffness_ratio, cfg.stiffness_ratio, n_f)
@@ -338,8 +346,14 @@ class VehicleEstimator:
         profile's tyre does not describe this car (or a force or radius is off by more than
         the ranges allow), so no road class can be claimed from it."""
         g = self._grid
-        weights = g.weights.reshape(g.shape)
-        prior = g.prior.reshape(g.shape)
+        # conditional on the most probable class: the class to be reported must not need an
+        # edge of the nuisances (mass that the random walk of theta moved to other classes
+        # may lean on them; it is not what would be claimed)
+        members = g.classes == self.road_class.value
+        weights = g.weights.reshape(g.shape)[members]
+        weights = weights / max(float(weights.sum()), 1e-300)
+        prior = g.prior.reshape(g.shape)[members]
+        prior = prior / float(prior.sum())
         for axes in ((0, 2), (0, 1)):
             post, pri = weights.sum(axis=axes), prior.sum(axis=axes)
             for end in (0, -1):
@@ -391,7 +405,9 @@ class VehicleEstimator:
         a_true = self.accel_est_m_s2
         for wheel in Wheel:
             readout = self.wheels[wheel]
-            load = max(profile.normal_load_n_at(wheel, a_true), 0.2 * profile.static_normal_load_n(wheel))
+            load = max(
+                profile.normal_load_n_at(wheel, a_true), 0.2 * profile.static_normal_load_n(wheel)
+            )
             readout.force_n = share[wheel]
             readout.mu = share[wheel] / load
             readout.used = False

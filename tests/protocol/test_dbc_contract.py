@@ -32,6 +32,12 @@ EXPECTED = {
         },
     ),
     "SimTruth": (0x7F0, "ECU", 10, {"theta", "v", "z"}),
+    "RoadCondition": (
+        0x302,
+        "GW",
+        10,
+        {"road_class", "confidence", "theta_age", "tyre_force", "slip_driven"},
+    ),
 }
 
 
