@@ -57,7 +57,8 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         csv_path = Path(tmp) / "est.csv"
         report = replay(args.log, Path(tmp) / "out.log", config, csv_path=csv_path)
-        rows = list(csv.DictReader(csv_path.open()))
+        with csv_path.open() as f:
+            rows = list(csv.DictReader(f))
     print(report.summary())
     t = np.array([float(r["t_s"]) for r in rows])
     v_est = np.array([float(r["v_est_m_s"]) for r in rows])

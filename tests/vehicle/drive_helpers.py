@@ -8,6 +8,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from rav4_bus import MAP, Rav4Bus
+
 from roadest_can.experiments.car_drive import DriveSample, drive
 from roadest_can.gateway.assembly import build_core
 from roadest_can.gateway.config import load_gateway_config
@@ -64,6 +65,6 @@ def run_core(
             assert est is not None and cond is not None
             run.rows.append((next_tick, est.status, cond.road_class.name, est.v_est_m_s, v_true))
             next_tick += 0.01
-            for value in (est.theta, est.v_est_m_s, est.friction_force_n, est.slip, cond.confidence):
-                assert math.isfinite(value)
+            values = (est.theta, est.v_est_m_s, est.friction_force_n, est.slip, cond.confidence)
+            assert all(math.isfinite(value) for value in values)
     return run

@@ -7,6 +7,7 @@ import math
 from pathlib import Path
 
 from rav4_bus import MAP
+
 from roadest_can.canlog import iter_log
 from roadest_can.gateway.config import load_gateway_config
 from roadest_can.gateway.daemon import apply_vehicle_flags
@@ -21,8 +22,9 @@ LOG = data_root() / "data" / "rav4_2019" / "2020-02-03-14-31-11_rav4_2019.candum
 def test_real_log(tmp_path: Path) -> None:
     config = apply_vehicle_flags(load_gateway_config(), "compact_suv", str(MAP))
     report = replay(LOG, tmp_path / "out.log", config, csv_path=tmp_path / "est.csv")
-    assert report.frames_in == 68_178 and report.accepted > 7000
-    rows = list(csv.DictReader((tmp_path / "est.csv").open()))
+    assert report.accepted > 7000 and report.rejected.get("crc_mismatch", 0) == 0
+    with (tmp_path / "est.csv").open() as f:
+        rows = list(csv.DictReader(f))
     text = ("status", "road_class", "degraded")
     assert all(math.isfinite(float(x)) for r in rows for k, x in r.items() if k not in text)
     # no low-friction claim with status OK

@@ -6,9 +6,9 @@ from __future__ import annotations
 import math
 
 import pytest
-
 from drive_helpers import run_core
 from rav4_bus import Rav4Bus
+
 from roadest_can.experiments.car_drive import DriveSample
 from roadest_can.protocol.gate import RejectReason
 from roadest_can.protocol.status import Status

@@ -5,8 +5,8 @@ from __future__ import annotations
 import math
 
 import can
-
 from rav4_bus import MAP, Rav4Bus
+
 from roadest_can.protocol.gate import RejectReason
 from roadest_can.protocol.signal_map import VehicleSignalMap, load_any_signal_map
 from roadest_can.protocol.vehicle_gate import VehicleGate

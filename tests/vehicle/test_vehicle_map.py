@@ -6,8 +6,8 @@ from pathlib import Path
 
 import pytest
 import yaml
-
 from rav4_bus import MAP
+
 from roadest_can.errors import ConfigError
 from roadest_can.protocol.signal_map import (
     VehicleSignalMap,

@@ -7,8 +7,8 @@ noise), not the four-wheel ECU; the road classes are those of ``roadest_can.vehi
 from __future__ import annotations
 
 import pytest
-
 from drive_helpers import run_core
+
 from roadest_can.protocol.status import Status
 from roadest_can.vehicle.road_class import RoadClass, classify_theta
 
