@@ -90,6 +90,46 @@ def agreement(samples: Sequence[tuple[float, float, float]]) -> dict[str, float]
     return result
 
 
+def vehicle_step(quick: bool) -> dict[str, Any]:
+    """The vehicle estimator's step (one 80 Hz wheel-speed frame with acceleration and brake)
+    on a simulated drive of compact_suv (``roadest_can.experiments.car_drive``: accelerations,
+    cruise, brakings on a dry road)."""
+    from roadest_can.experiments.car_drive import drive
+    from roadest_can.vehicle.estimator import VehicleEstimator, VehicleInputs
+    from roadest_can.vehicle.profile import load_vehicle_profile
+
+    profile = load_vehicle_profile("compact_suv")
+
+    def demand(t: float) -> float:
+        phase = t % 14.0
+        return (
+            0.0
+            if phase < 2
+            else 1.5
+            if phase < 6
+            else 0.0
+            if phase < 9
+            else -2.5
+            if phase < 12
+            else 0.0
+        )
+
+    duration = 7.0 if quick else 28.0
+    frames = [
+        (s.t_s, s.wheels_m_s, VehicleInputs(accel_m_s2=s.accel_m_s2, brake_pressed=s.brake_pressed))
+        for s in drive(profile, demand, lambda t: 1.0, duration, seed=0)
+    ]
+
+    def run_vehicle() -> None:
+        est = VehicleEstimator(profile)
+        for t, wheels, inputs in frames:
+            est.step(t, wheels, inputs)
+
+    best = side_by_side({"vehicle_ekf": run_vehicle}, 2 if quick else 3)
+    return {"steps": len(frames), "step_us": 1e6 * best["vehicle_ekf"] / len(frames),
+            "rate_hz": 80.0}  # fmt: skip
+
+
 def run(quick: bool) -> dict[str, Any]:
     samples = paper_inputs()
     if quick:
@@ -117,6 +157,7 @@ def run(quick: bool) -> dict[str, Any]:
         "steps": steps,
         "repeat": repeat,
         "estimators": figures,
+        "vehicle_ekf": vehicle_step(quick),
         "agreement": agreement(samples),
         "target": "PI-EKF step <= 1/5 of filterpy's, identical estimates",
         "target_met": pi_ratio <= 0.2,

@@ -118,16 +118,23 @@ class VehicleCore:
     # -- tick -------------------------------------------------------------------------------------
     def tick(self, t_s: float) -> list[can.Message]:
         """Run the estimator on the samples up to ``t_s``; return the frames due at ``t_s``."""
-        pending, self._pending = self._pending, []
-        if any(pending[k].t_s < pending[k - 1].t_s for k in range(1, len(pending))):
-            pending.sort(key=lambda s: s.t_s)
-        for sample in pending:
-            self._apply(sample)
-        self._count_estimator_rejections(t_s)
+        pending = self._pending
+        if pending:
+            self._pending = []
+            if any(pending[k].t_s < pending[k - 1].t_s for k in range(1, len(pending))):
+                pending.sort(key=lambda s: s.t_s)
+            for sample in pending:
+                self._apply(sample)
+            self._count_estimator_rejections(t_s)
         if self._last_tick_s is not None and self.last is not None:
             self.status_seconds[self.last.status] += t_s - self._last_tick_s
         self._last_tick_s = t_s
         out: list[can.Message] = []
+        due_estimate = self._next_estimate_s
+        due_status = self._next_status_s
+        if due_estimate is not None and due_status is not None:
+            if t_s < due_estimate and t_s < due_status:
+                return out  # the loop runs faster than the outputs: nothing due
         if self._next_estimate_s is None:
             self._next_estimate_s = t_s
             self._next_status_s = t_s
@@ -265,15 +272,16 @@ class VehicleCore:
             misfit = [f"{m} (held)" for m in self._misfit[1]]
         return reasons + misfit
 
-    def _input_status(self, t_s: float) -> Status:
+    def _input_status(self, t_s: float, reasons: list[str]) -> Status:
         if not any(self.gate.fresh(k, t_s) for k in self.gate.wheel_kinds):
             return Status.SENSOR_TIMEOUT
-        return Status.DEGRADED if self.degraded_reasons(t_s) else Status.OK
+        return Status.DEGRADED if reasons else Status.OK
 
     def _estimate(self, t_s: float) -> tuple[Estimate, RoadCondition]:
         est = self.estimator
         profile = self.profile
-        input_status = self._input_status(t_s)
+        all_reasons = self.degraded_reasons(t_s)
+        input_status = self._input_status(t_s, all_reasons)
         if not est._started:
             status = worst(input_status, Status.CONVERGING)
         else:
@@ -305,7 +313,7 @@ class VehicleCore:
             t_s, theta, est.theta_std, profile.mu_max(theta), v, omega, force, slip,
             0.0, status,
         )  # fmt: skip
-        reasons = tuple(self.degraded_reasons(t_s)) if status is Status.DEGRADED else ()
+        reasons = tuple(all_reasons) if status is Status.DEGRADED else ()
         condition = RoadCondition(
             self._held_class, est.confidence, age, force, slip, est.nis_mean, reasons
         )

@@ -27,7 +27,9 @@ The road class is the most probable class of the posterior and ``confidence`` it
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -92,6 +94,8 @@ class VehicleEkfConfig:
     #: radius-calibration residual, 0.1-0.2 %, and the speed estimate's slow error)
     slip_offset_std: float = 0.002
     slip_offset_points: int = 9
+    #: s between two updates of the theta grid (the frames between are averaged)
+    theta_update_s: float = 0.05
     #: s, correlation time of the force residuals (one independent sample per this)
     correlation_s: float = 0.25
     #: margin below the used friction |F| / (m g) that mu_max may still have (accel noise)
@@ -256,11 +260,13 @@ class VehicleEstimator:
         self._stuck_since: float | None = None
         self._last_pressed: bool | None = None
         self._smooth: list[float] | None = None  # smoothed (slip, mu) of the measured axle
+        self._theta_dt = 0.0  # s since the last grid update
         self.brake_signal_ok = True
         self.accel_ok = True
         self._started = False
         #: wheels whose speed failed the chi-square gate in the last step
         self.rejected_wheels: list[Wheel] = []
+        self._memo_values: dict[str, Any] = {}
         grid = self._grid
         grid.weights = grid.prior.copy()
         grid.nis.clear()
@@ -273,19 +279,36 @@ class VehicleEstimator:
         self.reset()
         self._grid.weights, self.radius_ratio, self.radius_var = weights, ratios, variances
         self._grid.nis = nis
+        self._memo_values = {}
 
     # ------------------------------------------------------------------ read-outs
+    def _memo(self, key: str, compute: Callable[[], Any]) -> Any:
+        """Read-outs are computed once per step (the status of every output tick asks)."""
+        memo = self._memo_values
+        if key not in memo:
+            memo[key] = compute()
+        return memo[key]
+
     @property
     def theta(self) -> float:
+        return self._memo("theta", self._theta)
+
+    def _theta(self) -> float:
         return float(np.dot(self._grid.weights, self._grid.theta))
 
     @property
     def theta_std(self) -> float:
+        return self._memo("theta_std", self._theta_std)
+
+    def _theta_std(self) -> float:
         g = self._grid
         mean = float(np.dot(g.weights, g.theta))
         return math.sqrt(max(float(np.dot(g.weights, (g.theta - mean) ** 2)), 0.0))
 
     def class_probabilities(self) -> dict[RoadClass, float]:
+        return self._memo("classes", self._class_probabilities)
+
+    def _class_probabilities(self) -> dict[RoadClass, float]:
         """Probability of each road class from the best cell of the class (the profile over
         the nuisances and theta within the class, normalised over the classes). Summing the
         cells instead would let the class with the most cells that fit (a flat, slippery
@@ -329,6 +352,9 @@ class VehicleEstimator:
 
     @property
     def at_limit(self) -> bool:
+        return self._memo("at_limit", self._at_limit)
+
+    def _at_limit(self) -> bool:
         """Theta rests on a limit of the profile's range: the data want it beyond."""
         g = self._grid
         w = g.theta_marginal()
@@ -342,6 +368,9 @@ class VehicleEstimator:
 
     @property
     def nuisance_at_limit(self) -> bool:
+        return self._memo("nuisance_at_limit", self._nuisance_at_limit)
+
+    def _nuisance_at_limit(self) -> bool:
         """The fit needs the tyre stiffness or the slip offset at the end of its range: the
         profile's tyre does not describe this car (or a force or radius is off by more than
         the ranges allow), so no road class can be claimed from it."""
@@ -372,6 +401,7 @@ class VehicleEstimator:
         cfg = self.config
         profile = self.profile
         self.rejected_wheels = []
+        self._memo_values = {}
         accel = inputs.accel_m_s2
         if accel is not None and not math.isfinite(accel):
             accel = None
@@ -564,11 +594,6 @@ class VehicleEstimator:
     def _update_theta(self, wheels: dict[Wheel, float], dt: float) -> None:
         cfg = self.config
         grid = self._grid
-        if dt > 0:  # random walks: theta (the road) fast, the nuisances (the car) slowly
-            grid.weights = grid.mixed(
-                1.0 - math.exp(-cfg.theta_mix_per_s * dt),
-                1.0 - math.exp(-cfg.nuisance_mix_per_s * dt),
-            )
         axle = [w for w in self.measured_axle() if w in wheels]
         if not axle:
             return
@@ -594,6 +619,18 @@ class VehicleEstimator:
             sm[0] += alpha * (slip_now - sm[0])
             sm[1] += alpha * (mu_meas - sm[1])
         self._smooth = sm
+        # the grid is updated every theta_update_s with the averaged frames (the average is
+        # over correlation_s, longer): same information, a fraction of the cost
+        self._theta_dt += dt
+        if self._theta_dt < cfg.theta_update_s:
+            return
+        dt, self._theta_dt = self._theta_dt, 0.0
+        alpha = min(1.0, dt / cfg.correlation_s)
+        # random walks: theta (the road) fast, the nuisances (the car) slowly
+        grid.weights = grid.mixed(
+            1.0 - math.exp(-cfg.theta_mix_per_s * dt),
+            1.0 - math.exp(-cfg.nuisance_mix_per_s * dt),
+        )
         v_w = v_w_now
         v_r_meas = sm[0] * abs(v_w)
         mu_meas = sm[1]
