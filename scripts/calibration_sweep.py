@@ -87,8 +87,9 @@ def vehicle() -> None:
     truth = load_vehicle_profile("compact_suv")
     smap = load_any_signal_map(MAP)
     assert isinstance(smap, VehicleSignalMap)
-    cases = [("true", 1.0, 0.0), ("mass -10%", 0.9, 0.0), ("mass -5%", 0.95, 0.0),
-             ("mass +5%", 1.05, 0.0), ("mass +10%", 1.1, 0.0), ("radius 0.3%", 1.0, 0.003)]  # fmt: skip
+    cases = [("true", 1.0, 0.0)]
+    cases += [(f"mass {e:+.0%}", 1.0 + e, 0.0) for e in (-0.1, -0.05, 0.05, 0.1)]
+    cases += [("radius 0.3%", 1.0, 0.003)]
     print("vehicle, compact_suv drive of 28 s")
     print("case          theta  class  OK share  wrong>1 while OK  any wrong while OK")
     for name, mass_scale, offset in cases:
@@ -115,8 +116,10 @@ def vehicle() -> None:
                         d = abs(ORDER.index(got) - ORDER.index(want))
                         wrong1 += d > 1
                         wrong += d > 0
+            share1 = wrong1 / ok if ok else 0.0
+            share = wrong / ok if ok else 0.0
             print(f"{name:13s} {theta:5.1f}  {want.name:5s}  {ok / n:6.1%}   "
-                  f"{wrong1 / ok if ok else 0:6.1%}            {wrong / ok if ok else 0:6.1%}")  # fmt: skip
+                  f"{share1:6.1%}            {share:6.1%}")  # fmt: skip
 
 
 def main() -> int:

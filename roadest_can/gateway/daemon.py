@@ -172,7 +172,14 @@ class GatewayDaemon:
             log.error("config reload rejected, keeping the running config: %s", exc)
             self.notifier.ready("config reload rejected; running on the previous config")
             return False
-        core.carry_over(self.core)  # the estimate goes on; counters stay totals since start
+        # the estimate goes on; counters stay totals since start
+        if isinstance(core, GatewayCore) and isinstance(self.core, GatewayCore):
+            core.carry_over(self.core)
+        elif isinstance(core, VehicleCore) and isinstance(self.core, VehicleCore):
+            core.carry_over(self.core)
+        else:
+            log.warning("config reload switches between one-wheel and vehicle inputs: "
+                        "the estimate and the counters start over")  # fmt: skip
         old_bus = self.config.bus
         self.core, self.config = core, new
         assert self.link is not None

@@ -26,7 +26,7 @@ import can
 from roadest_can.errors import InvalidInputError
 from roadest_can.frame import Frame
 from roadest_can.gateway.config import OutputConfig
-from roadest_can.gateway.core import Estimate
+from roadest_can.gateway.core import CoreStats, Estimate, OutputSchedule
 from roadest_can.protocol.codec import Encoder
 from roadest_can.protocol.gate import RejectReason
 from roadest_can.protocol.ratelimit import RateLimitedLog
@@ -80,8 +80,8 @@ class VehicleCore:
         self._input_t: dict[str, float] = {}
         self._wheel_seen: dict[Wheel, float] = {}
         self._t_start: float | None = None
-        self._next_estimate_s: float | None = None
-        self._next_status_s: float | None = None
+        self.estimates = OutputSchedule(outputs.road_estimate_period_s)
+        self.status_frames = OutputSchedule(outputs.estimator_status_period_s)
         lo, hi = profile.theta_range
         self._held_theta = min(max(1.0, lo), hi)
         self._held_class = classify_theta(self._held_theta, profile.tyre.mu_s)
@@ -90,13 +90,44 @@ class VehicleCore:
         self._misfit: tuple[float, list[str]] | None = None
         self.estimator_errors = 0
         self.restarts = 0
-        self.overruns = 0  #: loop overruns, reported by the daemon (replay has none)
-        self.bus_healthy = True  #: set by the daemon from its bus link
+        self._link_healthy = True
         self.last: Estimate | None = None
         self.last_condition: RoadCondition | None = None
         self.status_seconds: dict[Status, float] = dict.fromkeys(Status, 0.0)
         self._last_tick_s: float | None = None
         self._warn = RateLimitedLog(log, 5.0)
+
+    # -- counters (the GatewayCore contract) ------------------------------------------------------
+    def stats(self) -> CoreStats:
+        gate = self.gate
+        return CoreStats(
+            accepted=gate.accepted,
+            ignored=gate.ignored,
+            rejections={r.value: n for r, n in gate.rejections.items() if n},
+            estimates_sent=self.estimates.sent,
+            estimates_skipped=self.estimates.skipped,
+            restarts=self.restarts,
+            estimator_errors=self.estimator_errors,
+        )
+
+    def carry_over(self, previous: VehicleCore) -> None:
+        """Continue from ``previous`` (a config reload): counters, schedules, the held theta."""
+        snapshot = previous.snapshot()
+        if snapshot is not None:
+            self.restore(snapshot)
+        self.gate.accepted = previous.gate.accepted
+        self.gate.ignored = previous.gate.ignored
+        for reason, count in previous.gate.rejections.items():
+            self.gate.rejections[reason] = count
+        self.estimator_errors = previous.estimator_errors
+        self.restarts = previous.restarts
+        self.estimates.continue_from(previous.estimates)
+        self.status_frames.continue_from(previous.status_frames)
+
+    def restart_outputs(self) -> None:
+        """Re-anchor the output schedules at the next tick (the daemon's wall clock stepped)."""
+        self.estimates.restart()
+        self.status_frames.restart()
 
     # -- state file -------------------------------------------------------------------------------
     def restore(self, snapshot: dict[str, Any]) -> None:
@@ -116,8 +147,11 @@ class VehicleCore:
             self._pending.append(sample)
 
     # -- tick -------------------------------------------------------------------------------------
-    def tick(self, t_s: float) -> list[can.Message]:
-        """Run the estimator on the samples up to ``t_s``; return the frames due at ``t_s``."""
+    def tick(self, t_s: float, link_healthy: bool = True) -> list[can.Message]:
+        """Run the estimator on the samples up to ``t_s``; return the frames due at ``t_s``.
+
+        ``link_healthy``: the bus link's health (the daemon's): while down, DEGRADED."""
+        self._link_healthy = link_healthy
         pending = self._pending
         if pending:
             self._pending = []
@@ -130,18 +164,7 @@ class VehicleCore:
             self.status_seconds[self.last.status] += t_s - self._last_tick_s
         self._last_tick_s = t_s
         out: list[can.Message] = []
-        due_estimate = self._next_estimate_s
-        due_status = self._next_status_s
-        if due_estimate is not None and due_status is not None:
-            if t_s < due_estimate and t_s < due_status:
-                return out  # the loop runs faster than the outputs: nothing due
-        if self._next_estimate_s is None:
-            self._next_estimate_s = t_s
-            self._next_status_s = t_s
-        if t_s >= self._next_estimate_s:
-            self._next_estimate_s = _next_due(
-                self._next_estimate_s, self.outputs.road_estimate_period_s, t_s
-            )
+        if self.estimates.due(t_s):
             estimate, condition = self._estimate(t_s)
             self.last, self.last_condition = estimate, condition
             out.append(self.encoder.road_estimate(
@@ -152,18 +175,14 @@ class VehicleCore:
                 t_s, condition.road_class.value, condition.confidence, condition.theta_age_s,
                 condition.tyre_force_n, condition.slip_driven,
             ))  # fmt: skip
-        assert self._next_status_s is not None
-        if t_s >= self._next_status_s:
-            self._next_status_s = _next_due(
-                self._next_status_s, self.outputs.estimator_status_period_s, t_s
-            )
+        if self.status_frames.due(t_s):
             groups = self.gate.rejections_by_group()
             last = self.last
             out.append(self.encoder.estimator_status(
                 t_s,
                 last.theta_std if last is not None else 0.0,
                 last.innovation if last is not None else 0.0,
-                groups["format"], groups["e2e"], groups["value"], self.overruns,
+                groups["format"], groups["e2e"], groups["value"], self.estimates.skipped,
             ))  # fmt: skip
         if self.outputs.fd:
             for msg in out:
@@ -245,7 +264,7 @@ class VehicleCore:
         gate = self.gate
         est = self.estimator
         reasons = []
-        if not self.bus_healthy:
+        if not self._link_healthy:
             reasons.append("bus")
         for kind in gate.wheel_kinds:  # a mapped wheel missing (fault bit, range, absent) too long
             seen = self._wheel_seen.get(KIND_WHEEL[kind])
@@ -318,10 +337,3 @@ class VehicleCore:
             self._held_class, est.confidence, age, force, slip, est.nis_mean, reasons
         )
         return estimate, condition
-
-
-def _next_due(due_s: float, period_s: float, now_s: float) -> float:
-    due_s += period_s
-    if due_s <= now_s:
-        due_s += (math.floor((now_s - due_s) / period_s) + 1) * period_s
-    return due_s
