@@ -78,7 +78,7 @@ class VehicleEkfConfig:
     #: theta grid size (log-spaced over the profile's theta_range)
     grid_points: int = 40
     #: 1/s, mixing rate of the theta posterior with its prior (random walk of theta)
-    theta_mix_per_s: float = 0.05
+    theta_mix_per_s: float = 0.2
     #: 1/s, mixing rate of the nuisances (tyre stiffness, slip offset: the car, not the road)
     nuisance_mix_per_s: float = 0.005
     #: prior spread of the tyre stiffness around the profile's (log-normal, this ratio = 1 std)
