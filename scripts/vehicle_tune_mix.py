@@ -36,8 +36,8 @@ def ise(mix: float, seeds: tuple[int, ...] = (10, 11, 12)) -> float:
         est = VehicleEstimator(profile, config)
         last_t = None
         for s in drive(profile, cycle, road, 56.0, seed=seed):
-            est.step(s.t_s, s.wheels_m_s, VehicleInputs(accel_m_s2=s.accel_m_s2,
-                                                         brake_pressed=s.brake_pressed))  # fmt: skip
+            inputs = VehicleInputs(accel_m_s2=s.accel_m_s2, brake_pressed=s.brake_pressed)
+            est.step(s.t_s, s.wheels_m_s, inputs)
             if last_t is not None:
                 total += (est.theta - s.theta) ** 2 * (s.t_s - last_t)
             last_t = s.t_s

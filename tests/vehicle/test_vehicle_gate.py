@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import can
+import pytest
 from rav4_bus import MAP, Rav4Bus
 
 from roadest_can.protocol.gate import RejectReason
@@ -75,3 +76,23 @@ def test_short_frame_and_time_going_back_change_nothing() -> None:
     assert gate.rejections[RejectReason.WRONG_DLC] == 1
     assert gate.rejections[RejectReason.TIMESTAMP] == 1
     assert gate.accepted == 1
+
+
+def test_drive_torque_through_the_gear_signal(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    import yaml
+
+    data = yaml.safe_load(MAP.read_text())
+    data["dbc"] = str(MAP.parent / data["dbc"])
+    data["drive_torque"] = {"message": "GEAR_PACKET_HYBRID", "signal": "FDRVREAL", "unit": "N m",
+                            "gear_signal": "UNKNOWN", "gear_ratios": {1: 12.0, 2: 7.5},
+                            "efficiency": 0.9}  # fmt: skip
+    path = tmp_path / "map.yaml"
+    path.write_text(yaml.safe_dump(data))
+    m = load_any_signal_map(path)
+    assert isinstance(m, VehicleSignalMap)
+    gate, bus = VehicleGate(m, lambda kind: 0.353), Rav4Bus()
+    in_gear = gate.process(bus.encode("GEAR_PACKET_HYBRID", 1.0, {"FDRVREAL": 100, "UNKNOWN": 2}))
+    assert in_gear is not None
+    assert in_gear.values["drive_torque"] == pytest.approx(100 * 7.5 * 0.9)
+    neutral = gate.process(bus.encode("GEAR_PACKET_HYBRID", 1.1, {"FDRVREAL": 100, "UNKNOWN": 0}))
+    assert neutral is not None and neutral.values["drive_torque"] == 0.0

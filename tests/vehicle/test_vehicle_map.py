@@ -65,8 +65,10 @@ def _variant(tmp_path: Path, change: dict[str, object]) -> Path:
         ({"accel_x.range": [5, 1]}, "accel_x.range"),
         ({"accel_x.bogus": 1}, "accel_x.bogus"),
         ({"brake_pressure.gain": -1}, "brake_pressure.gain"),
-        ({"drive_torque": {"message": "KINEMATICS", "signal": "ACCEL_Y", "unit": "N m"}},
-         "drive_torque.gear_ratio"),
+        (
+            {"drive_torque": {"message": "KINEMATICS", "signal": "ACCEL_Y", "unit": "N m"}},
+            "drive_torque.gear_ratio",
+        ),
         ({"wheel_speeds": {}}, "wheel_speeds"),
     ],
 )
