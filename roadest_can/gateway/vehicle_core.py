@@ -26,7 +26,7 @@ import can
 from roadest_can.errors import InvalidInputError
 from roadest_can.frame import Frame
 from roadest_can.gateway.config import OutputConfig
-from roadest_can.gateway.core import CoreStats, Estimate, OutputSchedule
+from roadest_can.gateway.core import DUE_TOLERANCE_S, CoreStats, Estimate, OutputSchedule
 from roadest_can.protocol.codec import Encoder
 from roadest_can.protocol.gate import RejectReason
 from roadest_can.protocol.ratelimit import RateLimitedLog
@@ -160,10 +160,12 @@ class VehicleCore:
             for sample in pending:
                 self._apply(sample)
             self._count_estimator_rejections(t_s)
+        out: list[can.Message] = []
+        if not pending and _before(t_s, self.estimates) and _before(t_s, self.status_frames):
+            return out  # the loop runs faster than the outputs: nothing to do in this tick
         if self._last_tick_s is not None and self.last is not None:
             self.status_seconds[self.last.status] += t_s - self._last_tick_s
         self._last_tick_s = t_s
-        out: list[can.Message] = []
         if self.estimates.due(t_s):
             estimate, condition = self._estimate(t_s)
             self.last, self.last_condition = estimate, condition
@@ -337,3 +339,12 @@ class VehicleCore:
             self._held_class, est.confidence, age, force, slip, est.nis_mean, reasons
         )
         return estimate, condition
+
+
+def _before(t_s: float, schedule: OutputSchedule) -> bool:
+    """``t_s`` is clearly before the schedule's next deadline (nothing due; the schedule is
+    left untouched: it is anchored, time did not go back, and ``due`` would say False)."""
+    anchor = schedule._anchor_s
+    if anchor is None or t_s < schedule._last_tick_s:
+        return False
+    return t_s - (anchor + schedule._index * schedule.period_s) + DUE_TOLERANCE_S < 0.0

@@ -172,6 +172,7 @@ class VehicleGate:
             self._inputs[inp.frame_id] = inp
             for spec in specs:
                 self._by_kind[spec.kind] = inp
+        self._wheel_kinds = tuple(k for k in WHEEL_KINDS if k in self._by_kind)
         self.accepted = 0
         self.ignored = 0
         self.rejections: dict[RejectReason, int] = dict.fromkeys(RejectReason, 0)
@@ -184,7 +185,7 @@ class VehicleGate:
 
     @property
     def wheel_kinds(self) -> tuple[str, ...]:
-        return tuple(k for k in WHEEL_KINDS if k in self._by_kind)
+        return self._wheel_kinds
 
     def can_filters(self) -> list[dict[str, int | bool]]:
         return [
