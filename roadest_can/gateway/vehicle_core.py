@@ -314,7 +314,7 @@ class VehicleCore:
                 excitation = Status.OK
             status = worst(input_status, excitation)
         if status is Status.OK:
-            self._held_theta = est.theta
+            self._held_theta = est.theta_of_class
             self._held_class = est.road_class
             self._held_since = t_s
         theta = self._held_theta

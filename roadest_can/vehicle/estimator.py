@@ -321,6 +321,21 @@ class VehicleEstimator:
         return {c: v / total for c, v in per_class.items()}
 
     @property
+    def theta_of_class(self) -> float:
+        """Posterior mean of theta within the most probable class (what is reported with that
+        class, so that mu_s / theta and the class agree)."""
+        return self._memo("theta_of_class", self._theta_of_class)
+
+    def _theta_of_class(self) -> float:
+        g = self._grid
+        marginal = g.theta_marginal()
+        members = g.classes == self.road_class.value
+        mass = float(marginal[members].sum())
+        if mass <= 0.0:
+            return self.theta
+        return float(np.dot(marginal[members], g.theta_axis[members]) / mass)
+
+    @property
     def slip_offset(self) -> float:
         """Posterior mean of the measured axle's slip offset (radius calibration residual)."""
         return float(np.dot(self._grid.weights, self._grid.delta))

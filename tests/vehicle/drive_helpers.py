@@ -16,6 +16,7 @@ from roadest_can.gateway.daemon import apply_vehicle_flags
 from roadest_can.gateway.vehicle_core import VehicleCore
 from roadest_can.protocol.status import Status
 from roadest_can.vehicle.profile import load_vehicle_profile
+from roadest_can.vehicle.road_class import classify_theta
 
 PROFILE = load_vehicle_profile("compact_suv")
 
@@ -67,4 +68,6 @@ def run_core(
             next_tick += 0.01
             values = (est.theta, est.v_est_m_s, est.friction_force_n, est.slip, cond.confidence)
             assert all(math.isfinite(value) for value in values)
+            if est.status is Status.OK:  # RoadEstimate's theta and RoadCondition's class agree
+                assert classify_theta(est.theta, PROFILE.tyre.mu_s).name == cond.road_class.name
     return run
