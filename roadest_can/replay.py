@@ -85,7 +85,9 @@ def replay(
     t0 = 0.0
     csv_file: TextIO | None = None
     writer_csv = None
+    # the vehicle core adds columns (road class, confidence, ...): looked up dynamically
     extra_fields: tuple[str, ...] = getattr(core, "csv_extra_fields", ())
+    csv_extra: Callable[[], list[str]] | None = getattr(core, "csv_extra", None)
     if csv_path is not None:
         csv_file = Path(csv_path).open("w", newline="")
         writer_csv = csv.writer(csv_file)
@@ -103,8 +105,8 @@ def replay(
             if writer_csv is not None and est is not None and est is not last_written:
                 last_written = est
                 row = _csv_row(est)
-                if extra_fields:
-                    row += core.csv_extra()  # type: ignore[union-attr]
+                if csv_extra is not None:
+                    row += csv_extra()
                 writer_csv.writerow(row)
 
         for frame in iter_log(in_path, ids):
