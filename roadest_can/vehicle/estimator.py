@@ -36,7 +36,7 @@ import numpy as np
 from roadest_can.errors import ConfigError, InvalidInputError
 from roadest_can.typed_config import build
 from roadest_can.vehicle.profile import GRAVITY_M_S2, VehicleProfile, Wheel
-from roadest_can.vehicle.road_class import MU_BANDS, RoadClass, classify_theta
+from roadest_can.vehicle.road_class import RoadClass, classify_theta
 
 WHEEL_KIND = {
     Wheel.FL: "wheel_fl",
@@ -443,7 +443,7 @@ class VehicleEstimator:
         self._predict(dt, a_used)
         self.t_s = t_s
         # ---- forces on the wheels
-        total_force = self._total_force(a_used, inputs)
+        total_force = self._total_force(a_used, inputs, dt)
         self.force_n = total_force
         self._brake_state(t_s, total_force, inputs)
         share = self._force_shares(total_force)
@@ -527,7 +527,7 @@ class VehicleEstimator:
         n11 = t10 * a10 + t11 * a11 + k1 * k1 * r
         self.P = [[n00, n01], [n01, n11]]
 
-    def _total_force(self, accel: float | None, inputs: VehicleInputs) -> float:
+    def _total_force(self, accel: float | None, inputs: VehicleInputs, dt: float) -> float:
         """Net longitudinal tyre force of all wheels, N (positive drives)."""
         cfg = self.config
         p = self.profile
@@ -542,7 +542,7 @@ class VehicleEstimator:
         if drive is None or not math.isfinite(drive):
             return force_ma
         if not self.braking:  # F_drv and m a both measure the driven axle: learn the offset
-            alpha = min(1.0, (1.0 / 80.0) / cfg.force_offset_tau_s)
+            alpha = min(1.0, dt / cfg.force_offset_tau_s)
             self.force_offset_n += alpha * ((drive - force_ma) - self.force_offset_n)
             return drive - self.force_offset_n
         return force_ma
@@ -701,8 +701,3 @@ class VehicleEstimator:
         post -= post.max()
         new = np.exp(post)
         grid.weights = new / new.sum()
-
-
-def mu_band_label(road_class: RoadClass) -> str:
-    lo, hi = MU_BANDS[road_class]
-    return f"{road_class.name.lower()} (mu_max {lo:g}..{hi:g})"
