@@ -118,9 +118,6 @@ class VehicleEkfConfig:
     nis_max: float = 4.0
     #: posterior mass in the two end cells of the grid above which theta rests on a limit
     edge_mass_max: float = 0.5
-    #: posterior mass in an end cell of the slip-offset or stiffness nuisance above which the
-    #: tyre model does not describe the data
-    nuisance_edge_max: float = 0.15
     #: s that a model misfit (nuisance or theta at a limit, NIS) keeps the status DEGRADED
     misfit_hold_s: float = 5.0
     #: s, time constant of the drive-force offset estimate (F_drv - m a)
@@ -386,24 +383,19 @@ class VehicleEstimator:
         return self._memo("nuisance_at_limit", self._nuisance_at_limit)
 
     def _nuisance_at_limit(self) -> bool:
-        """The fit needs the tyre stiffness or the slip offset at the end of its range: the
-        profile's tyre does not describe this car (or a force or radius is off by more than
-        the ranges allow), so no road class can be claimed from it."""
+        """The best explanation of the reported class needs the tyre stiffness or the slip
+        offset at the end of its range: the profile's tyre does not describe this car (or a
+        force or radius is off by more than the ranges allow), so no road class can be
+        claimed from it. The best cell, not the class's marginal: after the random walk of
+        theta the class's cells also carry the nuisances that other classes needed (a dry
+        road with a soft tyre looks like ice with a stiff one at moderate slip)."""
         g = self._grid
-        # conditional on the most probable class: the class to be reported must not need an
-        # edge of the nuisances (mass that the random walk of theta moved to other classes
-        # may lean on them; it is not what would be claimed)
-        members = g.classes == self.road_class.value
-        weights = g.weights.reshape(g.shape)[members]
-        weights = weights / max(float(weights.sum()), 1e-300)
-        prior = g.prior.reshape(g.shape)[members]
-        prior = prior / float(prior.sum())
-        for axes in ((0, 2), (0, 1)):
-            post, pri = weights.sum(axis=axes), prior.sum(axis=axes)
-            for end in (0, -1):
-                if float(post[end]) > max(self.config.nuisance_edge_max, 2.0 * float(pri[end])):
-                    return True
-        return False
+        n_t, n_d, n_f = g.shape
+        weights = g.weights.reshape(g.shape)
+        members = np.flatnonzero(g.classes == self.road_class.value)
+        block = weights[members]
+        _, d, f = np.unravel_index(int(np.argmax(block)), block.shape)
+        return d in (0, n_d - 1) or f in (0, n_f - 1)
 
     # ------------------------------------------------------------------ step
     def step(self, t_s: float, wheels: dict[Wheel, float], inputs: VehicleInputs) -> None:
@@ -634,6 +626,15 @@ class VehicleEstimator:
             sm[0] += alpha * (slip_now - sm[0])
             sm[1] += alpha * (mu_meas - sm[1])
         self._smooth = sm
+        # In a transient (a step of force or slip) the two averages lag differently along the
+        # nonlinear curve: such pairs are no sample of mu(slip); wait until the frame agrees
+        # with the averages again
+        steady = abs(mu_meas - sm[1]) <= 0.02 + 0.1 * abs(sm[1]) and abs(slip_now - sm[0]) <= (
+            0.003 + 0.2 * abs(sm[0])
+        )
+        if not steady:
+            self._theta_dt += dt
+            return
         # the grid is updated every theta_update_s with the averaged frames (the average is
         # over correlation_s, longer): same information, a fraction of the cost
         self._theta_dt += dt
