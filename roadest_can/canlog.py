@@ -12,23 +12,49 @@ parsing their payload. Other formats (``.asc``, ``.blf``, ``.trc`` ...) go throu
 
 from __future__ import annotations
 
+import stat
 from collections.abc import Collection, Iterator
 from pathlib import Path
-from typing import TextIO
+from typing import Any, TextIO
 
 import can
 
-from roadest_can.errors import ConfigError
+from roadest_can.errors import InputFileError
 from roadest_can.frame import Frame
+from roadest_can.outfile import AtomicFile
 
 CAN_ERR_FLAG = 0x20000000
 CAN_ERR_BUSERROR = 0x00000080
 CANFD_BRS = 0x01
 CANFD_ESI = 0x02
+#: suffixes read as candump ``-L`` text by the fast reader
+CANDUMP_SUFFIXES = (".log", ".txt", ".candump")
+#: characters of a bad line quoted in an error message
+QUOTED_CHARS = 60
 
 
 class LogLineError(ValueError):
     """A line of a candump log could not be parsed."""
+
+
+class LogStats:
+    """What a log reader saw besides the frames it yielded (filled in while it reads).
+
+    ``skipped``: frames of an id not asked for, passed over before their payload was parsed
+    (they are frames of the log all the same: a count of frames in a log is ``yielded +
+    skipped``); ``line``: the line (candump text) or frame number (other formats) last read.
+    """
+
+    __slots__ = ("skipped", "line")
+
+    def __init__(self) -> None:
+        self.skipped = 0
+        self.line = 0
+
+
+def _quote(line: str) -> str:
+    text = line.strip()
+    return repr(text if len(text) <= QUOTED_CHARS else text[:QUOTED_CHARS] + "...")
 
 
 def parse_line(line: str) -> Frame | None:
@@ -37,11 +63,13 @@ def parse_line(line: str) -> Frame | None:
     if not parts:
         return None
     if len(parts) not in (3, 4) or not (parts[0].startswith("(") and parts[0].endswith(")")):
-        raise LogLineError(f"not a candump -L line: {line.strip()!r}")
+        raise LogLineError(f"not a candump -L line: {_quote(line)}")
     stamp, channel, frame = parts[0], parts[1], parts[2]
     id_text, sep, data_text = frame.partition("#")
     if not sep or not id_text:
-        raise LogLineError(f"no '<id>#<data>' in {line.strip()!r}")
+        raise LogLineError(f"no '<id>#<data>' in {_quote(line)}")
+    if len(id_text) not in (3, 8):
+        raise LogLineError(f"id {id_text[:QUOTED_CHARS]!r} is neither 3 nor 8 hex digits")
     try:
         timestamp = float(stamp[1:-1])
         can_id = int(id_text, 16)
@@ -54,12 +82,16 @@ def parse_line(line: str) -> Frame | None:
             data_text = data_text[2:]
         if data_text[:1] in ("R", "r"):
             length = int(data_text[1:]) if len(data_text) > 1 else 0
+            if not 0 <= length <= 64:
+                raise ValueError(f"remote frame length {length} not in 0..64")
             return Frame(
                 timestamp, can_id & 0x1FFFFFFF, bytes(length), extended, fd, True, False, channel
             )
         data = bytes.fromhex(data_text)
     except (ValueError, IndexError) as exc:
-        raise LogLineError(f"bad field in {line.strip()!r}: {exc}") from None
+        raise LogLineError(f"bad field in {_quote(line)}: {exc}") from None
+    if len(data) > 64:
+        raise LogLineError(f"{len(data)} data bytes (at most 64) in {_quote(line)}")
     if extended and can_id & CAN_ERR_FLAG:
         return Frame(timestamp, can_id & 0x1FFFFFFF, data, True, False, False, True, channel)
     return Frame(
@@ -67,12 +99,18 @@ def parse_line(line: str) -> Frame | None:
     )
 
 
-def iter_candump(file: TextIO, ids: Collection[int] | None = None) -> Iterator[Frame]:
+def iter_candump(
+    file: TextIO,
+    ids: Collection[int] | None = None,
+    stats: LogStats | None = None,
+    source: str = "<candump log>",
+) -> Iterator[Frame]:
     """Frames of a ``candump -L`` text stream, in file order.
 
     With ``ids``, frames whose standard 11-bit id is not in ``ids`` are skipped before their
     payload is parsed (extended, error and FD frames are always parsed: the gate must see and count
-    them). Malformed lines raise :class:`LogLineError` naming the line number.
+    them); ``stats`` counts them. A malformed line raises :class:`InputFileError` naming
+    ``source``, the line number and the problem.
 
     The common line, a classic data frame with a 3-digit id, is parsed inline (one ``split``, no
     function call per line); every other line, and any line the inline path cannot read, goes
@@ -80,48 +118,126 @@ def iter_candump(file: TextIO, ids: Collection[int] | None = None) -> Iterator[F
     """
     wanted = None if ids is None else {f"{i:03X}" for i in ids if i <= 0x7FF}
     fromhex = bytes.fromhex
-    for number, line in enumerate(file, 1):
+    counts = stats if stats is not None else LogStats()
+    number = 0
+    for line in file:
+        number += 1
         parts = line.split()
         if len(parts) == 3:
             stamp, channel, body = parts
             if body[3:4] == "#" and body[4:5] not in ("#", "R", "r"):
                 id_text = body[:3]
                 if wanted is not None and id_text not in wanted:
+                    counts.skipped += 1
                     continue
-                if stamp[:1] == "(" and stamp[-1:] == ")":
+                if stamp[:1] == "(" and stamp[-1:] == ")" and len(body) <= 132:
                     try:
-                        yield Frame(
+                        frame = Frame(
                             float(stamp[1:-1]), int(id_text, 16), fromhex(body[4:]),
                             False, False, False, False, channel, False, False,
                         )  # fmt: skip
-                        continue
                     except ValueError:
                         pass  # parse_line below names the problem
+                    else:
+                        counts.line = number
+                        yield frame
+                        continue
             elif wanted is not None and body[3:5] == "#R" and body[:3] not in wanted:
+                counts.skipped += 1
                 continue
         try:
-            frame = parse_line(line)
+            parsed = parse_line(line)
         except LogLineError as exc:
-            raise LogLineError(f"line {number}: {exc}") from None
-        if frame is not None:
-            yield frame
+            raise InputFileError(source, str(exc), number) from None
+        if parsed is not None:
+            counts.line = number
+            yield parsed
 
 
-def iter_log(path: str | Path, ids: Collection[int] | None = None) -> Iterator[Frame]:
-    """Frames of any log python-can reads; candump text (``.log``) by the fast reader."""
-    path = Path(path)
-    if not path.exists():
-        raise ConfigError(path, "log", "file not found")
-    if path.suffix.lower() in (".log", ".txt", ".candump"):
-        with path.open("r", encoding="ascii", errors="replace") as file:
-            yield from iter_candump(file, ids)
-        return
+def _check_log_file(path: Path) -> None:
     try:
-        reader = can.LogReader(str(path))
+        info = path.stat()
+    except FileNotFoundError:
+        raise InputFileError(path, "file not found") from None
+    except OSError as exc:
+        raise InputFileError(path, exc.strerror or str(exc)) from None
+    if stat.S_ISDIR(info.st_mode):
+        raise InputFileError(path, "is a directory, not a log file")
+    if not (stat.S_ISREG(info.st_mode) or stat.S_ISFIFO(info.st_mode)):
+        raise InputFileError(path, "not a regular file")
+
+
+def iter_log(
+    path: str | Path, ids: Collection[int] | None = None, stats: LogStats | None = None
+) -> Iterator[Frame]:
+    """Frames of any log python-can reads; candump text (``.log``) by the fast reader.
+
+    Every problem with the file is an :class:`InputFileError` naming it (and the line or frame
+    where known): missing, not a file, a format python-can does not know, or content its reader
+    cannot parse. python-can's readers raise whatever their parsers raise on damaged input
+    (``struct.error``, ``UnicodeDecodeError``, ``zlib.error``, ...); all of it is turned into
+    that one error here.
+    """
+    path = Path(path)
+    _check_log_file(path)
+    counts = stats if stats is not None else LogStats()
+    if path.suffix.lower() in CANDUMP_SUFFIXES:
+        try:
+            with path.open("r", encoding="ascii", errors="replace") as file:
+                yield from iter_candump(file, ids, counts, str(path))
+        except OSError as exc:
+            raise InputFileError(path, exc.strerror or str(exc), counts.line or None) from None
+        return
+    yield from _iter_python_can(path, counts)
+
+
+def _iter_python_can(path: Path, counts: LogStats) -> Iterator[Frame]:
+    fmt = path.suffix.lower().lstrip(".") or "(no suffix)"
+    try:
+        reader: Any = can.LogReader(str(path))
     except ValueError as exc:
-        raise ConfigError(path, "log format", str(exc)) from None
-    for msg in reader:
-        yield Frame.from_message(msg)
+        if "unknown log format" in str(exc).lower():
+            raise InputFileError(path, f"not a log format python-can reads: {exc}") from None
+        raise InputFileError(path, f"unreadable {fmt} file: {_describe(exc)}") from None
+    except Exception as exc:  # third-party parser on untrusted input
+        raise InputFileError(path, f"unreadable {fmt} file: {_describe(exc)}") from None
+    try:
+        for msg in reader:
+            counts.line += 1
+            frame = _checked_frame(msg)
+            if frame is None:
+                raise InputFileError(path, f"frame {counts.line}: not a valid CAN frame")
+            yield frame
+    except InputFileError:
+        raise
+    except Exception as exc:  # third-party parser on untrusted input
+        where = f"frame {counts.line + 1}: " if counts.line else ""
+        raise InputFileError(path, f"{where}unreadable {fmt} data: {_describe(exc)}") from None
+    finally:
+        stop = getattr(reader, "stop", None)
+        if stop is not None:
+            try:
+                stop()
+            except Exception:  # closing a damaged file must not hide the cause
+                pass
+
+
+def _checked_frame(msg: Any) -> Frame | None:
+    """The frame of a python-can message, or None when its fields are not a CAN frame."""
+    try:
+        frame = Frame.from_message(msg)
+    except (TypeError, ValueError, OverflowError):
+        return None
+    if not (0 <= frame.arbitration_id <= 0x1FFFFFFF and len(frame.data) <= 64):
+        return None
+    return frame
+
+
+def _describe(exc: BaseException) -> str:
+    text = " ".join(str(exc).split())
+    if len(text) > 2 * QUOTED_CHARS:
+        text = text[: 2 * QUOTED_CHARS] + "..."
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
 
 
 def format_line(frame: Frame | can.Message, channel: str = "vcan0") -> str:
@@ -146,12 +262,18 @@ def format_line(frame: Frame | can.Message, channel: str = "vcan0") -> str:
 
 
 class CandumpWriter:
-    """Writes frames as ``candump -L`` lines (buffered; use as a context manager)."""
+    """Writes frames as ``candump -L`` lines (buffered; use as a context manager).
+
+    The file appears under ``path`` only when the writer is closed after a successful run
+    (:class:`~roadest_can.outfile.AtomicFile`): an exception inside the ``with`` block, or
+    :meth:`discard`, leaves any previous file at ``path`` untouched and no partial one.
+    """
 
     def __init__(self, path: str | Path, channel: str = "vcan0") -> None:
         self.path = Path(path)
         self.channel = channel
-        self._file = self.path.open("w", encoding="ascii", buffering=1 << 20)
+        self._out = AtomicFile(self.path, encoding="ascii", buffering=1 << 20)
+        self._file = self._out.file
         self.count = 0
 
     def write(self, frame: Frame | can.Message) -> None:
@@ -159,10 +281,18 @@ class CandumpWriter:
         self.count += 1
 
     def close(self) -> None:
-        self._file.close()
+        """Finish: the file moves to ``path``."""
+        self._out.commit()
+
+    def discard(self) -> None:
+        """Abandon: the partial file is removed; ``path`` stays as it was."""
+        self._out.discard()
 
     def __enter__(self) -> CandumpWriter:
         return self
 
-    def __exit__(self, *exc: object) -> None:
-        self.close()
+    def __exit__(self, exc_type: Any, exc: Any, tb: Any) -> None:
+        if exc_type is None:
+            self.close()
+        else:
+            self.discard()

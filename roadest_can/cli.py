@@ -4,6 +4,10 @@ Subcommands are discovered one module each in :mod:`roadest_can.commands` (as ca
 its subparsers): a module defines ``add_subparser(subparsers)`` which registers its parser and sets
 ``func`` to a callable taking the parsed arguments and returning an exit status.
 Logging is configured here and nowhere else.
+
+Every command fails the same way: a bad input (a file, a key, a flag) is one line on stderr,
+``roadest-can <command>: error: <what>: <problem>``, and exit status 2; a traceback only with
+``-vv``. Unexpected errors are one line too (exit status 1), with the hint to rerun with ``-vv``.
 """
 
 from __future__ import annotations
@@ -12,12 +16,37 @@ import argparse
 import importlib
 import logging
 import pkgutil
+import re
 import sys
+from typing import NoReturn
 
 from roadest_can import __version__, buildinfo, commands
 from roadest_can.errors import RoadestError
 
 log = logging.getLogger(__name__)
+
+#: reStructuredText markup of the docstrings used as help texts: ``:class:`~a.B``` and ``x``
+_RST_ROLE = re.compile(r":[a-z]+:`~?([^`]*?)`")
+_RST_LITERAL = re.compile(r"``([^`]*)``")
+
+
+def plain_text(text: str) -> str:
+    """Help text without reStructuredText markup (module docstrings double as help)."""
+    text = _RST_ROLE.sub(lambda m: m.group(1).rsplit(".", 1)[-1], text)
+    return _RST_LITERAL.sub(r"\1", text)
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse with plain-text help and a one-line error (``prog: error: ...``, exit 2)."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+    def format_help(self) -> str:
+        return plain_text(super().format_help())
+
+    def format_usage(self) -> str:
+        return plain_text(super().format_usage())
 
 
 def version_text() -> str:
@@ -33,9 +62,7 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     tuning and plotting stack (scipy, matplotlib) that other commands need, which matters most
     on small gateways and in the emulated test VM.
     """
-    parser = argparse.ArgumentParser(
-        prog="roadest-can", description="Tire/road friction estimation on a CAN bus."
-    )
+    parser = Parser(prog="roadest-can", description="Tire/road friction estimation on a CAN bus.")
     parser.add_argument("--version", action="version", version=version_text())
     parser.add_argument(
         "-v", "--verbose", action="count", default=0, help="more log output (-vv for debug)"
@@ -77,13 +104,36 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser(_command_module(argv))
     args = parser.parse_args(argv)
     configure_logging(args.verbose)
+    if not args.verbose:  # a command's noisy loggers, quiet unless -v (e.g. replay's gate)
+        for name, level in getattr(args, "log_levels", {}).items():
+            logging.getLogger(name).setLevel(level)
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
+    prog = f"roadest-can {args.command}"
     try:
         return int(args.func(args) or 0)
     except RoadestError as exc:
-        print(f"roadest-can {args.command}: error: {exc}", file=sys.stderr)
+        if args.verbose >= 2:
+            log.exception("%s failed", prog)
+        print(f"{prog}: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         return 130
+    except OSError as exc:  # a file or device the command could not use (named by the error)
+        if args.verbose >= 2:
+            log.exception("%s failed", prog)
+        print(f"{prog}: error: {_os_error_text(exc)}", file=sys.stderr)
+        return 2
+    except Exception as exc:  # a bug: still one line, the traceback with -vv
+        if args.verbose >= 2:
+            raise
+        text = " ".join(str(exc).split()) or "no detail"
+        print(f"{prog}: internal error: {type(exc).__name__}: {text} (rerun with -vv for the "
+              "traceback)", file=sys.stderr)  # fmt: skip
+        return 1
+
+
+def _os_error_text(exc: OSError) -> str:
+    problem = exc.strerror or str(exc)
+    return f"{exc.filename}: {problem}" if exc.filename else problem

@@ -42,3 +42,27 @@ class BusError(RoadestError):
 
 class VmError(RoadestError):
     """The test virtual machine could not be prepared or booted."""
+
+
+class InputFileError(RoadestError):
+    """An input file (a CAN log) cannot be read: missing, not a log, or malformed at a line.
+
+    The message names the file, the line (or frame) when known, and the problem.
+    """
+
+    def __init__(self, path: object, problem: str, line: int | None = None) -> None:
+        self.path = str(path)
+        self.line = line
+        self.problem = problem
+        where = self.path if line is None else f"{self.path}:{line}"
+        super().__init__(f"{where}: {problem}")
+
+
+class UsageError(RoadestError):
+    """A command line that cannot be run as given (an output path that would overwrite the
+    input, two outputs on one file, an option out of range); names the option and the reason."""
+
+    def __init__(self, option: str, problem: str) -> None:
+        self.option = option
+        self.problem = problem
+        super().__init__(f"{option}: {problem}")

@@ -13,24 +13,16 @@ import typing
 from pathlib import Path
 from typing import Any, TypeVar
 
-import yaml
-
+from roadest_can import yamlfile
 from roadest_can.errors import ConfigError
 
 T = TypeVar("T")
 
 
 def load_yaml(path: str | Path) -> Any:
-    """Parse a YAML file; a missing or malformed file is a ConfigError naming it."""
-    path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise ConfigError(path, "file", exc.strerror or str(exc)) from None
-    try:
-        return yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ConfigError(path, "YAML syntax", " ".join(str(exc).split())) from None
+    """Parse a YAML file strictly (:mod:`roadest_can.yamlfile`); a missing or malformed file is a
+    ConfigError naming it."""
+    return yamlfile.load_yaml(path)
 
 
 def _convert(value: Any, hint: Any, source: object, key: str) -> Any:

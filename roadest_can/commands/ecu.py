@@ -9,6 +9,14 @@ import threading
 
 import can
 
+from roadest_can.argtypes import (
+    fraction,
+    frame_rate,
+    nonneg_float,
+    positive_float,
+    seed,
+    timestamp_s,
+)
 from roadest_can.ecu.faults import FaultConfig, FaultInjector
 from roadest_can.ecu.player import play_realtime, write_log
 from roadest_can.ecu.traffic import TrafficConfig, generate
@@ -28,25 +36,31 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--bus", default="socketcan:vcan0", help="INTERFACE:CHANNEL (real time)")
     parser.add_argument("--log", metavar="OUT.log", help="write a candump -L log instead, fast")
     parser.add_argument("--vehicle", help="vehicle parameter YAML (default configs/vehicle.yaml)")
-    parser.add_argument("--rate", type=float, metavar="HZ", help="input frame rate (lower it)")
-    parser.add_argument("--noise-variance", type=float, metavar="R", help="override the scenario R")
-    parser.add_argument("--seed", type=int, help="override the scenario's noise seed")
-    parser.add_argument("--start-time", type=float, default=0.0, help="first timestamp of --log")
+    parser.add_argument(
+        "--rate", type=positive_float, metavar="HZ", help="input frame rate (lower it)"
+    )
+    parser.add_argument(
+        "--noise-variance", type=nonneg_float, metavar="R", help="override the scenario R"
+    )
+    parser.add_argument("--seed", type=seed, help="override the scenario's noise seed")
+    parser.add_argument(
+        "--start-time", type=timestamp_s, default=0.0, help="first timestamp of --log"
+    )
     parser.add_argument("--channel", default=None, help="channel name written into --log")
     parser.add_argument(
-        "--max-late", type=float, default=0.005, metavar="S",
+        "--max-late", type=nonneg_float, default=0.005, metavar="S",
         help="skip a frame the player is more than this late for (default 5 ms; raise it on a "
         "slow or emulated machine)",
     )  # fmt: skip
     faults = parser.add_argument_group("fault injection (fractions of input frames)")
-    faults.add_argument("--drop", type=float, default=0.0)
-    faults.add_argument("--corrupt-crc", type=float, default=0.0)
-    faults.add_argument("--skip-counter", type=float, default=0.0)
-    faults.add_argument("--repeat-counter", type=float, default=0.0)
-    faults.add_argument("--freeze-omega", nargs=2, type=float, metavar=("FROM_S", "UNTIL_S"))
-    faults.add_argument("--foreign-load", type=float, default=0.0, metavar="FPS",
+    faults.add_argument("--drop", type=fraction, default=0.0)
+    faults.add_argument("--corrupt-crc", type=fraction, default=0.0)
+    faults.add_argument("--skip-counter", type=fraction, default=0.0)
+    faults.add_argument("--repeat-counter", type=fraction, default=0.0)
+    faults.add_argument("--freeze-omega", nargs=2, type=nonneg_float, metavar=("FROM_S", "UNTIL_S"))
+    faults.add_argument("--foreign-load", type=frame_rate, default=0.0, metavar="FPS",
                         help="foreign frames per second")  # fmt: skip
-    faults.add_argument("--fault-seed", type=int, default=FaultConfig.seed)
+    faults.add_argument("--fault-seed", type=seed, default=FaultConfig.seed)
     parser.set_defaults(func=run)
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 
+from roadest_can.argtypes import duration_s
 from roadest_can.gateway.daemon import GatewayDaemon, config_for
 
 
@@ -14,7 +15,10 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--config", help="gateway YAML (default configs/gateway.yaml)")
     parser.add_argument("--bus", help="INTERFACE:CHANNEL, overrides the config's bus")
     parser.add_argument(
-        "--duration", type=float, metavar="S", help="stop after this many seconds (tests, demos)"
+        "--duration",
+        type=duration_s,
+        metavar="S",
+        help="stop after this many seconds (tests, demos)",
     )
     parser.add_argument("--check-config", action="store_true", help="validate the config and exit")
     parser.set_defaults(func=run)

@@ -9,6 +9,7 @@ import argparse
 import time
 from pathlib import Path
 
+from roadest_can.argtypes import positive_float
 from roadest_can.errors import InvalidInputError
 from roadest_can.systemd.status_file import assess, read_status, status_path
 
@@ -30,7 +31,7 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument(
         "--max-age",
-        type=float,
+        type=positive_float,
         default=DEFAULT_MAX_AGE_S,
         metavar="SECONDS",
         help=f"older status means unhealthy (default {DEFAULT_MAX_AGE_S:g})",

@@ -15,6 +15,7 @@ import logging
 import time
 from pathlib import Path
 
+from roadest_can.argtypes import positive_int, seed
 from roadest_can.errors import ConfigError
 from roadest_can.estimators.config import EstimatorConfig
 from roadest_can.experiments.ki_table import load_ki_table, write_ki_table
@@ -47,14 +48,14 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--out", type=Path, required=True, help="output directory")
-    parser.add_argument("--seeds", type=int, default=10, help="noise seeds per noisy run")
+    parser.add_argument("--seeds", type=positive_int, default=10, help="noise seeds per noisy run")
     parser.add_argument(
-        "--first-seed", type=int, default=FIRST_SEED,
+        "--first-seed", type=seed, default=FIRST_SEED,
         help=f"seeds are first-seed, +1, ... (default {FIRST_SEED}: none used for tuning)",
     )  # fmt: skip
     parser.add_argument("--quick", action="store_true", help="one seed, no re-tuning (< 60 s)")
     parser.add_argument("--retune", action="store_true", help="re-tune K_I first (minutes)")
-    parser.add_argument("--workers", type=int, default=2, help="worker processes")
+    parser.add_argument("--workers", type=positive_int, default=2, help="worker processes")
     parser.add_argument(
         "--ki-table", type=Path, default=None, help="K_I table (default configs/ki_table.yaml)"
     )

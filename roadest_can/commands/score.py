@@ -25,6 +25,7 @@ from typing import Any
 
 import can
 
+from roadest_can.argtypes import duration_s
 from roadest_can.canlog import Frame, iter_log
 from roadest_can.errors import BusError, ConfigError, FrameError
 from roadest_can.protocol.codec import STATUS_COUNT_MODULUS, decode_frame
@@ -148,9 +149,9 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
     )  # fmt: skip
     parser.add_argument("log", nargs="?", metavar="FILE.log", help="score a recording instead")
     parser.add_argument("--bus", default="socketcan:vcan0", help="INTERFACE:CHANNEL to listen on")
-    parser.add_argument("--duration", type=float, metavar="S", help="listen at most this long")
+    parser.add_argument("--duration", type=duration_s, metavar="S", help="listen at most this long")
     parser.add_argument(
-        "--idle", type=float, metavar="S",
+        "--idle", type=duration_s, metavar="S",
         help="stop once SimTruth has been silent this long (after the first one)",
     )  # fmt: skip
     parser.add_argument("--json", metavar="OUT", help="also write the report as JSON")

@@ -14,6 +14,7 @@ import logging
 import shlex
 from pathlib import Path
 
+from roadest_can.argtypes import finite_float, positive_float, positive_int, seed
 from roadest_can.errors import ConfigError
 from roadest_can.estimators.config import EstimatorConfig
 from roadest_can.experiments.ki_table import write_ki_table
@@ -35,19 +36,27 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("--scenario", default="paper", help="scenario name or YAML path")
     parser.add_argument(
-        "--R", dest="noise_variances", type=float, nargs="+", metavar="R",
+        "--R", dest="noise_variances", type=positive_float, nargs="+", metavar="R",
         help="noise variances to tune [(rad/s)^2] (default: a log grid 0.001 .. 1)",
     )  # fmt: skip
-    parser.add_argument("--points", type=int, default=13, help="points of the default R grid")
-    parser.add_argument("--seeds", type=int, default=5, help="noise seeds averaged per K_I")
-    parser.add_argument("--first-seed", type=int, default=0, help="seeds are first-seed, +1, ...")
+    parser.add_argument(
+        "--points", type=positive_int, default=13, help="points of the default R grid"
+    )
+    parser.add_argument(
+        "--seeds", type=positive_int, default=5, help="noise seeds averaged per K_I"
+    )
+    parser.add_argument("--first-seed", type=seed, default=0, help="seeds are first-seed, +1, ...")
     parser.add_argument(
         "--out", type=Path, default=None, help="table to write (default configs/ki_table.yaml)"
     )
     parser.add_argument("--plot", type=Path, default=None, help="also plot the curve to this PNG")
-    parser.add_argument("--workers", type=int, default=2, help="worker processes across R")
-    parser.add_argument("--log10-min", type=float, default=-5.0, help="search bound of log10 K_I")
-    parser.add_argument("--log10-max", type=float, default=1.0, help="search bound of log10 K_I")
+    parser.add_argument("--workers", type=positive_int, default=2, help="worker processes across R")
+    parser.add_argument(
+        "--log10-min", type=finite_float, default=-5.0, help="search bound of log10 K_I"
+    )
+    parser.add_argument(
+        "--log10-max", type=finite_float, default=1.0, help="search bound of log10 K_I"
+    )
     parser.add_argument("--sensitivity", choices=("signed", "paper"), default="signed")
     parser.set_defaults(func=run)
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from roadest_can.argtypes import duration_s
 from roadest_can.errors import VmError
 from roadest_can.vm.qemu import Accel
 from roadest_can.vm.runner import DEFAULT_TIMEOUT_S, build_image, choose_accel, run_in_vm
@@ -31,7 +32,7 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
     )
     run.add_argument(
         "--timeout",
-        type=float,
+        type=duration_s,
         default=DEFAULT_TIMEOUT_S,
         metavar="SECONDS",
         help=f"kill the VM after this long (default {DEFAULT_TIMEOUT_S:g})",

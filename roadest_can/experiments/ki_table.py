@@ -26,6 +26,7 @@ from typing import Any
 import yaml
 
 from roadest_can.errors import ConfigError, InvalidInputError
+from roadest_can.yamlfile import load_yaml
 
 
 @dataclass(frozen=True)
@@ -135,10 +136,5 @@ def write_ki_table(table: KiTable, path: str | Path) -> None:
 
 def load_ki_table(path: str | Path) -> KiTable:
     path = Path(path)
-    try:
-        mapping = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise ConfigError(path, "file", exc.strerror or str(exc)) from None
-    except yaml.YAMLError as exc:
-        raise ConfigError(path, "YAML", str(exc).replace("\n", " ")) from None
+    mapping = load_yaml(path)
     return KiTable.from_mapping(mapping, path)

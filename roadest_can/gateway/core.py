@@ -214,6 +214,19 @@ class GatewayCore:
         if sample is not None:
             self._pending.append(sample)
 
+    def discontinuity(self) -> None:
+        """The time line of the input broke (replay: a gap longer than its limit, or time going
+        back): samples not yet applied are dropped, the filter stops with theta held (it restarts
+        on the next wheel speed), the inputs count as never seen, and the output schedule starts
+        again at the next tick. Counters and the held theta stay."""
+        self._pending = []
+        self._stop_filter()
+        self._omega_rad_s = None
+        self._newest_sample_s = -math.inf
+        self._next_estimate_s = None
+        self._next_status_s = None
+        self.gate.restart()
+
     # -- tick -------------------------------------------------------------------------------------
     def tick(self, t_s: float, link_healthy: bool = True) -> list[can.Message]:
         """Run the estimator to ``t_s`` and return the frames due at ``t_s``.
@@ -271,9 +284,7 @@ class GatewayCore:
             self._newest_sample_s = sample.t_s
         try:
             if self._running and sample.t_s - est.t_s > self.outputs.max_gap_s:
-                self._held_theta = est.theta
-                self._restore_snapshot = est.snapshot()
-                self._running = False  # too long a gap: restart on the next wheel speed
+                self._stop_filter()  # too long a gap: restart on the next wheel speed
             if sample.kind == "torque":
                 if self._running:
                     est.predict(max(sample.t_s, est.t_s), self._torque_nm)
@@ -289,6 +300,13 @@ class GatewayCore:
                 self._start_running(sample)
         except InvalidInputError as exc:
             self._estimator_failed(exc)
+
+    def _stop_filter(self) -> None:
+        """Stop the filter, theta held (with its variance, for the restart)."""
+        if self._running:
+            self._held_theta = self.estimator.theta
+            self._restore_snapshot = self.estimator.snapshot()
+            self._running = False
 
     def _start_running(self, sample: InputSample) -> None:
         snapshot = self._restore_snapshot

@@ -8,11 +8,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from roadest_can.errors import ConfigError
 from roadest_can.pickling import reduce_dataclass
 from roadest_can.resources import config_path
+from roadest_can.yamlfile import load_yaml
 
 
 @dataclass(frozen=True)
@@ -80,10 +79,5 @@ class VehicleParams:
 def load_vehicle_params(path: str | Path | None = None) -> VehicleParams:
     """Load ``configs/vehicle.yaml`` (or ``path``)."""
     path = Path(path) if path is not None else config_path("vehicle.yaml")
-    try:
-        mapping = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise ConfigError(path, "file", exc.strerror or str(exc)) from None
-    except yaml.YAMLError as exc:
-        raise ConfigError(path, "YAML", str(exc).replace("\n", " ")) from None
+    mapping = load_yaml(path)
     return VehicleParams.from_mapping(mapping, path)

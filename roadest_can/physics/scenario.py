@@ -52,6 +52,11 @@ class Shape(enum.Enum):
     SMOOTH = "smooth"  # half cosine, zero slope at both ends
 
 
+#: s; the longest scenario. The virtual ECU simulates a whole run before it plays it (in memory),
+#: so a typo such as ``duration_s: 1e6`` must fail here, not fill the memory or the disk
+MAX_DURATION_S = 3600.0
+
+
 @dataclass(frozen=True)
 class Change:
     """One transition of a :class:`Profile`."""
@@ -182,6 +187,11 @@ class Scenario:
             raise ConfigError(self.source, "seed", f"expected an integer, got {self.seed!r}")
         checks = (
             ("duration_s", self.duration_s > 0, "must be > 0"),
+            (
+                "duration_s",
+                self.duration_s <= MAX_DURATION_S,
+                f"must be at most {MAX_DURATION_S:g} s",
+            ),
             ("rate_hz", self.rate_hz > 0, "must be > 0"),
             ("noise_variance", self.noise_variance >= 0, "must be >= 0"),
             ("seed", self.seed >= 0, "must be >= 0"),

@@ -379,6 +379,15 @@ class InputGate:
     def rejected(self) -> int:
         return sum(self.rejections.values())
 
+    def restart(self) -> None:
+        """The time line of the traffic broke (replay: a long gap, or time going back): every
+        input starts afresh, as never seen, and its counter resynchronises. The learned periods
+        and the counts stay."""
+        for inp in self._inputs.values():
+            inp.freshness.restart()
+            if inp.counter is not None:
+                inp.counter.reset()
+
     # ----------------------------------------------------------------- hot path
     def _reject(self, reason: RejectReason, msg: Frame, detail: object = "") -> None:
         """Count and log (rate-limited) a rejection; callers return ``None`` after it."""

@@ -32,7 +32,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import yaml
 from cantools.database import Database
 from cantools.database.can.message import Message
 
@@ -40,6 +39,7 @@ from roadest_can.errors import ConfigError
 from roadest_can.protocol.checksum import ALGORITHMS
 from roadest_can.protocol.counter import CounterConfig
 from roadest_can.protocol.dbc import load_dbc
+from roadest_can.yamlfile import load_yaml
 
 #: wheel-speed units and their factor to rad/s (``None``: divide by the wheel radius)
 OMEGA_UNITS = ("km/h", "m/s", "rpm", "rad/s")
@@ -278,14 +278,5 @@ def signal_map_from_mapping(
 def load_signal_map(path: str | os.PathLike[str]) -> SignalMap:
     """Read and validate the signal-map YAML file at ``path``."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ConfigError(path, "file", exc.strerror or str(exc)) from exc
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        item = f"line {mark.line + 1}" if mark is not None else "YAML"
-        raise ConfigError(path, item, f"invalid YAML: {getattr(exc, 'problem', exc)}") from exc
+    data = load_yaml(path)
     return signal_map_from_mapping(data, path)

@@ -176,7 +176,7 @@ def test_the_good_file_loads(tmp_path: Path) -> None:
 
 
 def test_malformed_and_missing_files(tmp_path: Path) -> None:
-    with pytest.raises(ConfigError, match="bad.yaml: YAML"):
+    with pytest.raises(ConfigError, match="bad.yaml: line 2: invalid YAML"):
         load_scenario(_write(tmp_path, "duration_s: [1.0\n"))
     with pytest.raises(ConfigError, match="<top level>"):
         load_scenario(_write(tmp_path, "- 1\n- 2\n"))

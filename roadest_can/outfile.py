@@ -1,0 +1,143 @@
+"""Output files that never destroy data: checked before anything runs, written atomically.
+
+:func:`check_outputs` refuses, before a command reads anything, an output that is one of its
+inputs (the same file by device and inode, so a symlink or hard link to the input counts), two
+outputs on one file, an output that is a directory, and an output in a directory that does not
+exist or cannot be written. :class:`AtomicFile` writes to a temporary file in the target's
+directory and renames it onto the target only when the writer finished (``commit``): an
+interrupted or failed run leaves the previous file, if any, as it was and no half file under
+the final name. A target that exists and is not a regular file (``/dev/null``, a FIFO) is
+written directly: renaming onto it would replace the device node.
+"""
+
+from __future__ import annotations
+
+import os
+import stat
+import tempfile
+from collections.abc import Sequence
+from pathlib import Path
+from typing import IO, Any
+
+from roadest_can.errors import UsageError
+
+#: (option or label, path); a path of None is an option not given
+Named = tuple[str, "str | os.PathLike[str] | None"]
+
+
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def _is_special(path: Path) -> bool:
+    """True when ``path`` exists and is not a regular file (a device or a FIFO)."""
+    try:
+        mode = path.stat().st_mode
+    except OSError:
+        return False
+    return not stat.S_ISREG(mode) and not stat.S_ISDIR(mode)
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    try:
+        return os.path.samefile(a, b)
+    except OSError:  # one of them does not exist (yet): compare where they would be
+        return a.resolve() == b.resolve()
+
+
+def check_output(option: str, path: Path) -> None:
+    """UsageError unless ``path`` can be written as the output of ``option``."""
+    if path.is_dir():
+        raise UsageError(option, f"{path} is a directory; give a file name")
+    if _is_special(path):
+        return  # /dev/null and friends: written directly
+    parent = path.parent
+    if not parent.exists():
+        raise UsageError(option, f"{path}: directory {parent} does not exist")
+    if not parent.is_dir():
+        raise UsageError(option, f"{path}: {parent} is not a directory")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise UsageError(option, f"{path}: cannot write in directory {parent} (permission denied)")
+    if path.exists() and not os.access(path, os.W_OK):
+        raise UsageError(option, f"{path} exists and is read-only")
+
+
+def check_outputs(outputs: Sequence[Named], inputs: Sequence[Named] = ()) -> None:
+    """Check every given output (:func:`check_output`), that none is an input and that no two
+    outputs are the same file. Raises :class:`UsageError` naming the option."""
+    given_inputs = [(label, Path(p)) for label, p in inputs if p is not None]
+    seen: list[tuple[str, Path]] = []
+    for option, raw in outputs:
+        if raw is None:
+            continue
+        path = Path(raw)
+        special = _is_special(path)
+        for label, source in given_inputs:
+            if source.exists() and _same_file(path, source):
+                raise UsageError(
+                    option, f"{path} is the input {label} {source}: writing it would destroy it"
+                )
+        for other, earlier in seen:
+            if not special and _same_file(path, earlier):
+                raise UsageError(option, f"{path} is also {other}: give two different files")
+        check_output(option, path)
+        seen.append((option, path))
+
+
+class AtomicFile:
+    """A text file written under a temporary name and renamed onto ``path`` by :meth:`commit`.
+
+    As a context manager it commits when the block ends normally and discards on an exception.
+    ``file`` is the open text stream; the file gets the mode ``open()`` would give it.
+    """
+
+    def __init__(
+        self,
+        path: str | os.PathLike[str],
+        encoding: str = "utf-8",
+        newline: str | None = None,
+        buffering: int = -1,
+    ) -> None:
+        self.path = Path(path)
+        self._tmp: Path | None = None
+        if _is_special(self.path):
+            self.file: IO[str] = self.path.open(
+                "w", encoding=encoding, newline=newline, buffering=buffering
+            )
+            return
+        fd, name = tempfile.mkstemp(
+            prefix=f".{self.path.name}.", suffix=".part", dir=self.path.parent
+        )
+        self._tmp = Path(name)
+        try:
+            os.fchmod(fd, 0o666 & ~_umask())
+            self.file = os.fdopen(fd, "w", encoding=encoding, newline=newline, buffering=buffering)
+        except BaseException:
+            os.close(fd)
+            self._tmp.unlink(missing_ok=True)
+            raise
+
+    def commit(self) -> None:
+        """Close and move the finished file onto ``path`` (atomically, on one file system)."""
+        self.file.close()
+        if self._tmp is not None:
+            os.replace(self._tmp, self.path)
+            self._tmp = None
+
+    def discard(self) -> None:
+        """Close and remove the temporary file; ``path`` stays as it was."""
+        self.file.close()
+        if self._tmp is not None:
+            self._tmp.unlink(missing_ok=True)
+            self._tmp = None
+
+    def __enter__(self) -> AtomicFile:
+        return self
+
+    def __exit__(self, exc_type: Any, exc: Any, tb: Any) -> None:
+        if exc_type is None:
+            self.commit()
+        else:
+            self.discard()
