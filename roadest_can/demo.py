@@ -108,6 +108,8 @@ def run_demo(
     def ecu() -> None:
         time.sleep(0.2)  # let the gateway open its bus first
         ecu_counts.update(play_realtime(frames, ecu_bus, stop))
+        # the gateway stops with the ECU: running on, it would end on SENSOR_TIMEOUT
+        daemon.stop_requested.set()
 
     ecu_thread = threading.Thread(target=ecu, daemon=True)
     ecu_thread.start()
@@ -151,7 +153,7 @@ def run_demo(
             "undecodable": rec.bad_frames,
         },  # fmt: skip
         "ecu": ecu_counts,
-        "gateway": daemon.stats_line(),
+        "gateway": daemon.final_stats or daemon.stats_line(),
         "statuses": _status_counts(rec),
     }
     summary.write_text(json.dumps(document, indent=2) + "\n")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import sys
 from pathlib import Path
 
 from roadest_can.gateway.daemon import config_for
@@ -18,7 +19,11 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
                         help="INTERFACE:CHANNEL (socketcan:vcan0 where one exists)")  # fmt: skip
     parser.add_argument("--config", help="gateway YAML (default configs/gateway.yaml)")
     parser.add_argument("--out", default="out/demo", type=Path, help="plot and summary go here")
-    parser.add_argument("--no-live", action="store_true", help="no live terminal line")
+    parser.add_argument(
+        "--no-live",
+        action="store_true",
+        help="no live terminal line (none anyway when stderr is not a terminal)",
+    )
     parser.set_defaults(func=run)
 
 
@@ -34,7 +39,8 @@ def run(args: argparse.Namespace) -> int:
         loop=dataclasses.replace(config.loop, stats_interval_s=0.0),
     )
     scenario = load_scenario(args.scenario)
-    score, plot, summary = run_demo(scenario, config, args.out, live=not args.no_live)
+    live = not args.no_live and sys.stderr.isatty()  # the live line redraws itself with \r
+    score, plot, summary = run_demo(scenario, config, args.out, live=live)
     print(f"theta ISE {score.ise_theta:.4f} s, RMS error {score.rms_theta_error:.4f} over "
           f"{score.estimates} estimates")  # fmt: skip
     print(f"plot:    {plot}")

@@ -20,7 +20,8 @@ from roadest_can.argtypes import (
 from roadest_can.ecu.faults import FaultConfig, FaultInjector
 from roadest_can.ecu.player import play_realtime, write_log
 from roadest_can.ecu.traffic import TrafficConfig, generate
-from roadest_can.errors import BusError, ConfigError
+from roadest_can.errors import BusError, ConfigError, UsageError
+from roadest_can.outfile import check_outputs
 from roadest_can.physics.params import load_vehicle_params
 from roadest_can.physics.scenario import load_scenario
 
@@ -71,8 +72,27 @@ def _split_bus(spec: str) -> tuple[str, str]:
     return interface, channel
 
 
+#: Hz; the highest input rate: more wheel-speed frames than a CAN bus could carry is a typo
+MAX_INPUT_RATE_HZ = 10_000.0
+
+
 def run(args: argparse.Namespace) -> int:
+    if args.rate is not None and args.rate > MAX_INPUT_RATE_HZ:
+        raise UsageError("--rate", f"must be at most {MAX_INPUT_RATE_HZ:g} Hz, got {args.rate:g}")
     scenario = load_scenario(args.scenario)
+    if args.log:
+        inputs = [("--scenario", scenario.source), ("--vehicle", args.vehicle)]
+        check_outputs([("--log", args.log)], inputs)
+    if args.freeze_omega is not None:
+        begin_s, end_s = args.freeze_omega
+        if not begin_s < end_s:
+            raise UsageError("--freeze-omega", f"FROM_S must be before UNTIL_S, got {begin_s:g} "
+                             f"{end_s:g}")  # fmt: skip
+        if begin_s >= scenario.duration_s:
+            end = f"{scenario.name} ({scenario.duration_s:g} s)"
+            raise UsageError(
+                "--freeze-omega", f"FROM_S {begin_s:g} is after the end of {end}: nothing freezes"
+            )
     overrides = {}
     if args.noise_variance is not None:
         overrides["noise_variance"] = args.noise_variance

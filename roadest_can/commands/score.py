@@ -1,11 +1,14 @@
 """``roadest-can score``: the theta error of the gateway's estimates against the simulated truth.
 
-Reads ``SimTruth`` (the virtual ECU's truth, 0x7F0), ``RoadEstimate`` (0x300) and
-``EstimatorStatus`` (0x301) from a live bus (``--bus socketcan:vcan0 --duration S``) or from a
-candump log (``roadest-can score FILE.log``) and scores theta with
-:class:`roadest_can.scoring.ThetaScorer` over the time the truth was on the bus. Both kinds of frame
-are timed by their receive (or log) timestamps, so the gateway's latency counts as error. Prints
-one summary line; ``--json OUT`` also writes the numbers (and the last EstimatorStatus counters).
+What it needs: the virtual ECU's truth (``SimTruth``, 0x7F0) and the gateway's estimates
+(``RoadEstimate``, 0x300; ``EstimatorStatus``, 0x301 too if present) in one recording or on one
+bus. A replay output alone holds only the estimates: write it with ``roadest-can replay IN.log
+--merge --out OUT.log`` (the input frames, SimTruth included, are kept), then ``roadest-can score
+OUT.log``. Live: ``roadest-can score --bus socketcan:vcan0 --duration S`` while ``roadest-can ecu``
+and the gateway run. Theta is scored with :class:`roadest_can.scoring.ThetaScorer` over the time
+the truth was on the bus; both kinds of frame are timed by their receive (or log) timestamps, so
+the gateway's latency counts as error. Prints one summary line; ``--json OUT`` also writes the
+numbers (and the last EstimatorStatus counters).
 """
 
 from __future__ import annotations
@@ -20,14 +23,14 @@ import threading
 import time
 from collections import Counter
 from dataclasses import asdict, dataclass, field
-from pathlib import Path
 from typing import Any
 
 import can
 
 from roadest_can.argtypes import duration_s
 from roadest_can.canlog import Frame, iter_log
-from roadest_can.errors import BusError, ConfigError, FrameError
+from roadest_can.errors import BusError, ConfigError, FrameError, InputFileError
+from roadest_can.outfile import AtomicFile, check_outputs
 from roadest_can.protocol.codec import STATUS_COUNT_MODULUS, decode_frame
 from roadest_can.protocol.status import Status
 from roadest_can.scoring import Score, ThetaScorer
@@ -71,6 +74,9 @@ class ScoreCollector:
             self.bad_frames[exc.reason] += 1
             return
         t_s = frame.timestamp
+        if not math.isfinite(t_s):  # not a time: it cannot be scored
+            self.bad_frames["timestamp"] += 1
+            return
         if name == "SimTruth":
             self.truth_frames += 1
             self.scorer.add_truth(t_s, values["theta"])
@@ -160,10 +166,15 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     collector = ScoreCollector()
+    if args.json:
+        check_outputs([("--json", args.json)], [("log", args.log)])
     if args.log:
         for frame in iter_log(args.log, SCORED_IDS):
             collector.add(frame)
         source = str(args.log)
+        missing = _missing(collector)
+        if missing:
+            raise InputFileError(args.log, missing)
     else:
         if args.duration is None and args.idle is None:
             raise ConfigError("score", "--duration", "give --duration or --idle for a live bus")
@@ -172,8 +183,27 @@ def run(args: argparse.Namespace) -> int:
     report = collector.report(source)
     print(summary_line(report))
     if args.json:
-        Path(args.json).write_text(json.dumps(report, indent=1) + "\n")
+        with AtomicFile(args.json) as out:
+            out.file.write(json.dumps(report, indent=1) + "\n")
+    if not args.log and _missing(collector):
+        log.warning("%s", _missing(collector))
     return 0 if collector.score().estimates >= 2 else 1
+
+
+def _missing(collector: ScoreCollector) -> str:
+    """What the recording lacks for a score (empty when it has both kinds of frame)."""
+    if collector.truth_frames == 0:
+        return (
+            f"no SimTruth frames (0x7F0) to score against ({collector.estimate_frames} "
+            "RoadEstimate): record the virtual ECU's frames with the estimates, e.g. "
+            "'roadest-can replay IN.log --merge --out OUT.log', which keeps the input"
+        )
+    if collector.estimate_frames < 2:
+        return (
+            f"{collector.estimate_frames} RoadEstimate frames (0x300), need at least 2: run "
+            "the gateway on the log first ('roadest-can replay IN.log --merge --out OUT.log')"
+        )
+    return ""
 
 
 def listen(

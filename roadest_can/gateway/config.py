@@ -12,6 +12,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import can
+
 from roadest_can.errors import ConfigError
 from roadest_can.resources import config_path
 from roadest_can.systemd.status_file import status_path
@@ -38,6 +40,14 @@ class BusConfig:
     reconnect_max_s: float = 5.0
 
     def __post_init__(self) -> None:
+        if self.interface not in can.VALID_INTERFACES:
+            raise ConfigError(
+                "gateway config", "bus.interface",
+                f"unknown python-can interface {self.interface!r} (one of: "
+                f"{', '.join(sorted(can.VALID_INTERFACES))})",
+            )  # fmt: skip
+        if not self.channel:
+            raise ConfigError("gateway config", "bus.channel", "must not be empty")
         if self.receive not in RECEIVE_MODES:
             raise ConfigError(
                 "gateway config", "bus.receive", f"must be one of {', '.join(RECEIVE_MODES)}"
@@ -110,6 +120,11 @@ class GatewayConfig:
         interface, sep, channel = spec.partition(":")
         if not sep or not interface or not channel:
             raise ConfigError("--bus", spec, "expected INTERFACE:CHANNEL, e.g. socketcan:vcan0")
+        if interface not in can.VALID_INTERFACES:
+            raise ConfigError(
+                "--bus", spec, f"unknown python-can interface {interface!r} (one of: "
+                f"{', '.join(sorted(can.VALID_INTERFACES))})",
+            )  # fmt: skip
         return dataclasses.replace(
             self, bus=dataclasses.replace(self.bus, interface=interface, channel=channel)
         )

@@ -34,6 +34,8 @@ log = logging.getLogger(__name__)
 
 #: s; wall clock steps larger than this re-anchor the tick time base
 CLOCK_STEP_TOLERANCE_S = 0.5
+#: s; how often a wait that signals cannot cut short looks for a stop request
+STOP_POLL_S = 0.05
 
 
 class GatewayDaemon:
@@ -59,6 +61,8 @@ class GatewayDaemon:
         self.link: BusLink | None = None
         self.scheduler: DeadlineScheduler | None = None
         self._status_file_ok = True
+        #: the stats line as the loop ended (bus state before the link closed); None before
+        self.final_stats: str | None = None
         state = config.state_file()
         if state is not None:
             snapshot = load_state(state)
@@ -85,27 +89,28 @@ class GatewayDaemon:
     # -- main loop ------------------------------------------------------------------------------
     def run(self) -> int:
         config = self.config
+        started = time.monotonic()  # --duration counts from here: waiting for the bus is run time
         self.link = BusLink(config.bus, self.core.gate.can_filters())
         self.link.start()
         bus_name = f"{config.bus.interface}:{config.bus.channel}"
-        if not self.link.wait_open(config.loop.startup_timeout_s):
+        if not self._wait_for_bus(started) and not self._should_end(started):
             log.warning("bus %s not open after %.0f s; running anyway", bus_name,
                         config.loop.startup_timeout_s)  # fmt: skip
-        self.notifier.ready(f"running on {bus_name}")
-        log.info("gateway running on %s, loop %.0f Hz", bus_name, config.loop.rate_hz)
+        if not self._should_end(started):
+            self.notifier.ready(f"running on {bus_name}")
+            log.info("gateway running on %s, loop %.0f Hz", bus_name, config.loop.rate_hz)
         period = 1.0 / config.loop.rate_hz
         if config.loop.timer_slack_ns and not set_timer_slack(config.loop.timer_slack_ns):
             log.info("timer slack left at the kernel's default (prctl not available)")
         self.scheduler = scheduler = DeadlineScheduler(period)
         wall_offset = time.time() - time.monotonic()
-        started = time.monotonic()
         next_stats = (
             started + config.loop.stats_interval_s if config.loop.stats_interval_s else None
         )
         next_save = started + config.state.save_interval_s
         next_status = started
         try:
-            while not self.stop_requested.is_set():
+            while not self._should_end(started):
                 now = scheduler.wait(self.stop_requested.is_set)
                 if self.stop_requested.is_set():
                     break
@@ -132,17 +137,37 @@ class GatewayDaemon:
                 if now >= next_save:
                     next_save = now + self.config.state.save_interval_s
                     self.save_state()
-                if self.max_runtime_s is not None and now - started >= self.max_runtime_s:
-                    break
         finally:
             self.notifier.stopping("stopping")
             self.save_state()
             final = self.stats_line()  # before the link closes: it would always say bus=DOWN
+            self.final_stats = final
             self.link.stop()
             self._write_status(ServiceState.STOPPING, time.monotonic())
             log.info("stopped: %s", final)
             self.notifier.close()
         return 0
+
+    def _should_end(self, started_s: float) -> bool:
+        """A stop was requested (SIGTERM, SIGINT) or ``max_runtime_s`` since ``started_s`` is up."""
+        if self.stop_requested.is_set():
+            return True
+        limit = self.max_runtime_s
+        return limit is not None and time.monotonic() - started_s >= limit
+
+    def _wait_for_bus(self, started_s: float) -> bool:
+        """Wait until the bus has opened once: True; False after ``startup_timeout_s``, or at
+        once on a stop request or the end of ``max_runtime_s``. Waits in short slices: a signal
+        handler runs during a wait, but a single long wait would resume after it."""
+        until = started_s + self.config.loop.startup_timeout_s
+        assert self.link is not None
+        while not self._should_end(started_s):
+            remaining = until - time.monotonic()
+            if remaining <= 0:
+                return False
+            if self.link.wait_open(min(remaining, STOP_POLL_S)):
+                return True
+        return False
 
     def _tick(self, t_s: float) -> None:
         assert self.link is not None and self.scheduler is not None

@@ -110,8 +110,10 @@ def assess(status: ServiceStatus, now_monotonic_s: float, max_age_s: float) -> t
     age_s = now_monotonic_s - status.updated_monotonic_s
     if age_s < -FUTURE_TOLERANCE_S:
         return False, f"status written {-age_s:.1f} s in the future (stale file from another boot)"
-    if age_s > max_age_s:
-        return False, f"status is {age_s:.1f} s old (limit {max_age_s:g} s): the loop is stuck"
+    if status.state is ServiceState.STOPPING:  # a clean stop writes this last: not a stuck loop
+        return False, f"stopped {max(age_s, 0.0):.1f} s ago: {status.detail}".rstrip(": ")
     if status.state is not ServiceState.RUNNING:
         return False, f"state {status.state.value}: {status.detail}".rstrip(": ")
+    if age_s > max_age_s:
+        return False, f"status is {age_s:.1f} s old (limit {max_age_s:g} s): the loop is stuck"
     return True, f"running, updated {max(age_s, 0.0):.1f} s ago: {status.detail}".rstrip(": ")

@@ -40,7 +40,9 @@ def test_write_then_read_round_trips_and_leaves_no_temporaries(tmp_path):
         (_status(at_s=500.0), 499.5, True, "running, updated 0.0 s ago"),  # clock jitter
         (_status(at_s=500.0), 511.0, False, "11.0 s old"),
         (_status(at_s=500.0), 400.0, False, "in the future"),  # a file from the previous boot
-        (_status(ServiceState.STOPPING), 500.0, False, "state stopping"),
+        (_status(ServiceState.STOPPING), 500.0, False, "stopped 0.0 s ago"),
+        # a clean stop is the last write: hours later it is still a stop, not a stuck loop
+        (_status(ServiceState.STOPPING), 3900.0, False, "stopped 3400.0 s ago"),
         (_status(ServiceState.FAILED), 500.0, False, "state failed"),
         (_status(ServiceState.STARTING), 500.0, False, "state starting"),
     ],
