@@ -38,8 +38,10 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
         " s)",
     )  # fmt: skip
     parser.add_argument("--quiet", action="store_true", help="no progress or summary")
-    # each rejected frame is counted in the summary; logged (rate-limited) only with -v
-    quiet = {"roadest_can.protocol": logging.ERROR, "roadest_can.gateway": logging.ERROR}
+    # each rejected frame is counted in the summary; logged (rate-limited) only with -v, as are
+    # python-can's readers' notes on the lines they skip
+    quiet = {"roadest_can.protocol": logging.ERROR, "roadest_can.gateway": logging.ERROR,
+             "can": logging.ERROR}  # fmt: skip
     parser.set_defaults(func=run, log_levels=quiet)
 
 

@@ -161,7 +161,8 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
         help="stop once SimTruth has been silent this long (after the first one)",
     )  # fmt: skip
     parser.add_argument("--json", metavar="OUT", help="also write the report as JSON")
-    parser.set_defaults(func=run)
+    # python-can's readers' notes on lines they skip: only with -v
+    parser.set_defaults(func=run, log_levels={"can": logging.ERROR})
 
 
 def run(args: argparse.Namespace) -> int:
