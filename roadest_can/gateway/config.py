@@ -84,11 +84,15 @@ class OutputConfig:
     estimator_status_period_s: float = 0.100  #: GenMsgCycleTime of EstimatorStatus
     fd: bool = False  #: send our frames as CAN FD (the bus must be fd too)
     converged_theta_std: float = 0.08  #: status CONVERGING while theta_std is above this
-    #: s; inputs back within this gap: the filter goes on; after a longer one it restarts
+    #: s; after a gap between samples longer than this the filter restarts from the held theta
+    #: alone (a shorter outage restarts it from its state of before: gateway/core.py)
     max_gap_s: float = 0.5
+    #: s; an input silent longer than this (and than its freshness timeout) is an outage: the
+    #: filter restarts after it (5 periods of a 100 Hz input; shorter hiccups are bridged)
+    outage_s: float = 0.05
 
     def __post_init__(self) -> None:
-        for name in ("road_estimate_period_s", "estimator_status_period_s"):
+        for name in ("road_estimate_period_s", "estimator_status_period_s", "outage_s"):
             if not getattr(self, name) > 0:
                 raise ConfigError("gateway config", f"outputs.{name}", "must be > 0")
 

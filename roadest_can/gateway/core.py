@@ -11,9 +11,13 @@ wheel-speed sample is an EKF measurement update at its time; the tick then predi
 frame that reaches the live loop a little after its timestamp is still applied at its own time and
 live and replay run the filter on the same sample times. The estimator runs only while both
 inputs are fresh: if wheel speed or torque goes stale, the filter stops (theta held at its last
-value) and the status says why. When the inputs return within ``OutputConfig.max_gap_s`` the
-filter goes on across the gap (predicting with the last torque); after a longer gap it restarts
-from the held theta, since its speed and bristle states are no longer worth keeping.
+value) and the status says why. After an *outage* (an input silent for longer than its freshness
+timeout and ``OutputConfig.outage_s``: frames dropped, a CRC burst) the filter's states were
+predicted without that input: the estimator holds theta while the returning measurements pull
+them back (:meth:`GatewayCore._after_outage`), and until theta is observable again and its
+standard deviation under ``converged_theta_std`` the status is CONVERGING and the published theta
+is the one of before the outage, so a restart never shows as a swing of an "OK" theta. After a
+gap longer than ``OutputConfig.max_gap_s`` the filter restarts from the held theta alone.
 """
 
 from __future__ import annotations
@@ -152,6 +156,9 @@ class GatewayCore:
         self._torque_seen = False
         self._omega_rad_s: float | None = None
         self._newest_sample_s = -math.inf  # time of the newest accepted sample
+        self._last_omega_s = -math.inf  # time of the last wheel-speed sample
+        self._last_torque_s = -math.inf  # time of the last torque sample
+        self._settling = False  # after an outage: CONVERGING, theta held, until converged again
         self._held_theta: float | None = None  # restored from a state file or held on a gap
         self.estimates = OutputSchedule(outputs.road_estimate_period_s)
         self.status_frames = OutputSchedule(outputs.estimator_status_period_s)
@@ -220,6 +227,7 @@ class GatewayCore:
         on the next wheel speed), the inputs count as never seen, and the output schedule starts
         again at the next tick. Counters and the held theta stay."""
         self._pending = []
+        self._settling = self._settling or self._running  # as after an outage
         self._stop_filter()
         self._omega_rad_s = None
         self._newest_sample_s = -math.inf
@@ -282,10 +290,18 @@ class GatewayCore:
         est = self.estimator
         if sample.t_s > self._newest_sample_s:
             self._newest_sample_s = sample.t_s
+        torque = sample.kind == "torque"
+        if torque:
+            silent_s, self._last_torque_s = sample.t_s - self._last_torque_s, sample.t_s
+        else:
+            silent_s, self._last_omega_s = sample.t_s - self._last_omega_s, sample.t_s
         try:
+            outage_s = max(self.gate.timeout_s(sample.kind), self.outputs.outage_s)
+            if self._running and silent_s > outage_s:
+                self._after_outage(sample.t_s, silent_s)
             if self._running and sample.t_s - est.t_s > self.outputs.max_gap_s:
                 self._stop_filter()  # too long a gap: restart on the next wheel speed
-            if sample.kind == "torque":
+            if torque:
                 if self._running:
                     est.predict(max(sample.t_s, est.t_s), self._torque_nm)
                 self._torque_nm = sample.value
@@ -307,6 +323,29 @@ class GatewayCore:
             self._held_theta = self.estimator.theta
             self._restore_snapshot = self.estimator.snapshot()
             self._running = False
+
+    def _after_outage(self, t_s: float, outage_s: float) -> None:
+        """An input comes back at ``t_s`` after an outage: the filter's speed, wheel speed and
+        bristle states were predicted without it. The estimator holds theta (its reset hold,
+        restarted here through its snapshot's ``t_reset_s``, for as long as the outage lasted
+        and at most the whole hold; the CUSUM restarts too) while the measurements pull those
+        states back, and the core publishes the theta of before, with CONVERGING, until theta
+        is observable and its covariance converged again. An estimator without a reset hold
+        restarts from the held theta instead."""
+        est = self.estimator
+        self._held_theta = est.theta
+        self._settling = True
+        snapshot = dict(est.snapshot())
+        hold_s = getattr(est, "reset_hold_s", None)
+        if "t_reset_s" in snapshot and isinstance(hold_s, float):
+            now_s = max(t_s, est.t_s)
+            snapshot["t_reset_s"] = now_s - hold_s + min(outage_s, hold_s)
+            try:
+                est.restore(snapshot)
+                return
+            except (InvalidInputError, KeyError, TypeError, ValueError) as exc:
+                log.debug("outage: restarting the filter (%s)", exc)
+        self._stop_filter()
 
     def _start_running(self, sample: InputSample) -> None:
         snapshot = self._restore_snapshot
@@ -337,9 +376,12 @@ class GatewayCore:
         if self._running:  # the filter's state; held at its last sample while an input is stale
             est = self.estimator
             v, omega, z = est.state
-            theta = est.theta
-            force = lugre.tyre_force(v, omega, z, theta, p)
             status = self._status(input_status)
+            held = self._held_theta
+            # re-converging after an outage: the theta of before it is published (and the status
+            # says CONVERGING) until the restarted filter's own covariance says it has converged
+            theta = held if self._settling and held is not None else est.theta
+            force = lugre.tyre_force(v, omega, z, theta, p)
             theta_std, innovation = est.theta_std, est.innovation
         else:
             omega = self._omega_rad_s if self._omega_rad_s is not None else 0.0
@@ -368,6 +410,10 @@ class GatewayCore:
             return input_status
         if not self._link_healthy:
             return Status.DEGRADED
+        if self._settling:
+            if not (est.observable and est.theta_std <= self.outputs.converged_theta_std):
+                return Status.CONVERGING
+            self._settling = False
         if not est.observable:
             return Status.LOW_EXCITATION
         if est.theta_std > self.outputs.converged_theta_std:

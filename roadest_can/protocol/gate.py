@@ -368,6 +368,11 @@ class InputGate:
         inp = self._by_kind.get(kind)
         return inp is not None and inp.freshness.is_fresh(t_s)
 
+    def timeout_s(self, kind: str) -> float:
+        """s; how long input ``kind`` may be silent and still count as fresh (inf: absent)."""
+        inp = self._by_kind.get(kind)
+        return math.inf if inp is None else inp.freshness.timeout_s
+
     def rejections_by_group(self) -> dict[str, int]:
         """Rejections summed as ``EstimatorStatus`` counts: ``format``, ``e2e`` and ``value``."""
         groups = {"format": 0, "e2e": 0, "value": 0}

@@ -44,7 +44,9 @@ def test_faults_are_counted_and_barely_move_the_estimate(make_log, config, score
         allowed.add("counter_jump")
     unexpected = {r for r, n in report.rejected.items() if n} - allowed
     assert not unexpected, report.rejected
+    # every frame of the log is counted once: unknown ids (skipped unparsed) are ignored ones
+    assert report.frames_in == report.accepted + report.ignored + sum(report.rejected.values())
     if "foreign_load_fps" in faults:
-        assert report.ignored == 0  # replay skips unknown ids before parsing them
+        assert report.ignored > faults["foreign_load_fps"] * 10
     if "drop_fraction" in faults:
         assert report.accepted < 24002 * (1 - faults["drop_fraction"] / 2)
