@@ -12,12 +12,15 @@ parsing their payload. Other formats (``.asc``, ``.blf``, ``.trc`` ...) go throu
 
 from __future__ import annotations
 
+import gzip
 import stat
 from collections.abc import Collection, Iterator
 from pathlib import Path
-from typing import Any, TextIO
+from typing import IO, Any, TextIO
 
 import can
+from can.io.generic import BinaryIOMessageReader, TextIOMessageReader
+from can.io.player import MESSAGE_READERS
 
 from roadest_can.errors import InputFileError
 from roadest_can.frame import Frame
@@ -193,13 +196,14 @@ def iter_log(
 
 def _iter_python_can(path: Path, counts: LogStats) -> Iterator[Frame]:
     fmt = path.suffix.lower().lstrip(".") or "(no suffix)"
+    handles: list[IO[Any]] = []  # files opened here: closed here, whatever the reader did
     try:
-        reader: Any = can.LogReader(str(path))
-    except ValueError as exc:
-        if "unknown log format" in str(exc).lower():
-            raise InputFileError(path, f"not a log format python-can reads: {exc}") from None
-        raise InputFileError(path, f"unreadable {fmt} file: {_describe(exc)}") from None
-    except Exception as exc:  # third-party parser on untrusted input
+        reader = _open_reader(path, handles)
+    except InputFileError:
+        _close(handles)
+        raise
+    except Exception as exc:  # a third-party parser on untrusted input: anything can come out
+        _close(handles)
         raise InputFileError(path, f"unreadable {fmt} file: {_describe(exc)}") from None
     try:
         for msg in reader:
@@ -210,16 +214,48 @@ def _iter_python_can(path: Path, counts: LogStats) -> Iterator[Frame]:
             yield frame
     except InputFileError:
         raise
-    except Exception as exc:  # third-party parser on untrusted input
+    except Exception as exc:  # as above
         where = f"frame {counts.line + 1}: " if counts.line else ""
         raise InputFileError(path, f"{where}unreadable {fmt} data: {_describe(exc)}") from None
     finally:
-        stop = getattr(reader, "stop", None)
-        if stop is not None:
-            try:
-                stop()
-            except Exception:  # closing a damaged file must not hide the cause
-                pass
+        try:
+            reader.stop()
+        except Exception:  # closing a damaged file must not hide what was wrong with it
+            pass
+        _close(handles)
+
+
+def _open_reader(path: Path, handles: list[IO[Any]]) -> Any:
+    """python-can's reader for ``path`` (by its suffix, ``.gz`` decompressed), on a file opened
+    here and appended to ``handles``: a reader failing in its constructor leaves it to close."""
+    suffixes = [s.lower() for s in path.suffixes]
+    compressed = bool(suffixes) and suffixes[-1] == ".gz"
+    suffix = suffixes[-2] if compressed and len(suffixes) >= 2 else path.suffix.lower()
+    reader_type: Any = MESSAGE_READERS.get(suffix)
+    if reader_type is None or (compressed and suffix == ".gz"):
+        raise InputFileError(
+            path, f"not a log format python-can reads: {''.join(path.suffixes) or '(no suffix)'}"
+        )
+    text = issubclass(reader_type, TextIOMessageReader)
+    if not (text or issubclass(reader_type, BinaryIOMessageReader)):
+        if compressed:
+            raise InputFileError(path, f"a compressed {suffix} file cannot be read")
+        return reader_type(file=path)  # a database: the reader opens it by name
+    handle: Any
+    if compressed:
+        handle = gzip.open(path, "rt" if text else "rb", encoding="utf-8" if text else None)
+    else:
+        handle = path.open("r", encoding="utf-8") if text else path.open("rb")
+    handles.append(handle)
+    return reader_type(file=handle)
+
+
+def _close(handles: list[IO[Any]]) -> None:
+    for handle in handles:
+        try:
+            handle.close()
+        except Exception:  # a damaged compressed stream can fail again on close
+            pass
 
 
 def _checked_frame(msg: Any) -> Frame | None:

@@ -1,0 +1,40 @@
+"""How much the fuzz tests fuzz: a few hundred inputs per target in ``make test``, at least 10,000
+in ``make fuzz`` (``ROADEST_FUZZ_EXAMPLES``), and the corpus of inputs that once failed."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from hypothesis import HealthCheck, settings
+
+#: inputs per target in ``make test``
+DEFAULT_EXAMPLES = 200
+CORPUS = Path(__file__).parent / "corpus"
+
+
+def examples() -> int:
+    return int(os.environ.get("ROADEST_FUZZ_EXAMPLES", "0")) or DEFAULT_EXAMPLES
+
+
+def fuzz_settings() -> settings:
+    """Deterministic in ``make test`` (the same inputs every run); random in ``make fuzz``, where a
+    failure is printed with the input to add to :data:`CORPUS`."""
+    fuzzing = bool(os.environ.get("ROADEST_FUZZ_EXAMPLES"))
+    return settings(
+        max_examples=examples(),
+        deadline=None,
+        derandomize=not fuzzing,
+        database=None,
+        suppress_health_check=[
+            HealthCheck.too_slow,
+            HealthCheck.data_too_large,
+            HealthCheck.function_scoped_fixture,
+        ],  # fmt: skip
+    )
+
+
+def corpus(target: str) -> list[Path]:
+    """The saved inputs of ``target`` (``corpus/<target>/*``)."""
+    directory = CORPUS / target
+    return sorted(p for p in directory.iterdir() if p.is_file()) if directory.is_dir() else []
