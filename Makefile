@@ -11,7 +11,7 @@ STAMP := $(VENV)/.installed
 APT_PACKAGES := can-utils qemu-system-x86 busybox-static systemd gcc python3-dev
 CONTAINER_APT_PACKAGES := podman debootstrap
 
-.PHONY: all venv deps sysdeps demo test test-unit test-vcan lint bench paper test-container clean
+.PHONY: all venv deps sysdeps demo test test-unit test-vcan lint fuzz bench paper test-container clean
 
 all: test
 
@@ -72,6 +72,14 @@ test-unit: venv
 
 test-vcan: deps
 	$(PY) -m pytest -q -m vcan
+
+# Fuzzing with hypothesis, 10,000 random inputs per target (make test runs a few hundred, fixed):
+# the log readers (candump text and every format replay reads), the gate, the signal-map loader.
+# A failure prints its input: keep it in tests/fuzz/corpus/ (tests/fuzz/corpus/README.md).
+FUZZ_EXAMPLES ?= 10000
+fuzz: venv
+	ROADEST_FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) $(PY) -m pytest -q tests/fuzz
+	ROADEST_FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) $(PY) -m pytest -q tests/protocol/test_gate_fuzz.py
 
 lint: venv
 	$(VENV)/bin/ruff check roadest_can tests benchmarks setup.py

@@ -13,16 +13,16 @@ DEFAULT_EXAMPLES = 200
 CORPUS = Path(__file__).parent / "corpus"
 
 
-def examples() -> int:
-    return int(os.environ.get("ROADEST_FUZZ_EXAMPLES", "0")) or DEFAULT_EXAMPLES
+def examples(default: int = DEFAULT_EXAMPLES) -> int:
+    return int(os.environ.get("ROADEST_FUZZ_EXAMPLES", "0")) or default
 
 
-def fuzz_settings() -> settings:
+def fuzz_settings(default_examples: int = DEFAULT_EXAMPLES) -> settings:
     """Deterministic in ``make test`` (the same inputs every run); random in ``make fuzz``, where a
     failure is printed with the input to add to :data:`CORPUS`."""
     fuzzing = bool(os.environ.get("ROADEST_FUZZ_EXAMPLES"))
     return settings(
-        max_examples=examples(),
+        max_examples=examples(default_examples),
         deadline=None,
         derandomize=not fuzzing,
         database=None,

@@ -4,6 +4,7 @@ frame through or change state."""
 from __future__ import annotations
 
 import math
+import os
 
 import can
 from conftest import DATA  # noqa: I001  (the test directory is on sys.path)
@@ -81,9 +82,12 @@ ROADEST = InputGate.roadest()
 MAPPED = InputGate.from_signal_map(load_signal_map(DATA / "production_style.yaml"))
 
 
-# Hypothesis costs about 1 ms per drawn value here: 1,000 examples of at least 10 frames each
-# (an 800-byte string, at most 73 bytes a frame) give over 10,000 fuzzed frames in a few seconds.
-@settings(max_examples=1_000, deadline=None, derandomize=True)
+# 1,000 examples of at least 10 frames each (an 800-byte string, at most 73 bytes a frame) give
+# over 10,000 fuzzed frames; `make fuzz` (ROADEST_FUZZ_EXAMPLES=10000) runs 10,000 examples, random.
+FUZZ_EXAMPLES = int(os.environ.get("ROADEST_FUZZ_EXAMPLES", "0"))
+
+
+@settings(max_examples=FUZZ_EXAMPLES or 1_000, deadline=None, derandomize=not FUZZ_EXAMPLES)
 @given(st.binary(min_size=800, max_size=1600))
 def test_fuzzed_frames_never_raise_and_bad_ones_change_nothing(blob: bytes) -> None:
     frames = frames_from(blob)
