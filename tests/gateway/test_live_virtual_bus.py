@@ -8,6 +8,7 @@ scorer on a third connection records everything. Then the recording is replayed 
 from __future__ import annotations
 
 import dataclasses
+import json
 
 import numpy as np
 import pytest
@@ -48,6 +49,8 @@ def test_live_gateway_tracks_theta_and_agrees_with_replay(config, tmp_path):
         load_scenario("paper"), live_config, tmp_path / "demo", live=False, record=recording
     )
     assert plot.exists() and summary.exists()
+    # the summary's stats line is the gateway's as the loop ended, before its bus closed
+    assert " bus=up " in json.loads(summary.read_text())["gateway"]
     assert score.estimates > 1000
     assert score.ise_theta < LIVE_ISE_BOUND, score
 
