@@ -16,6 +16,7 @@ from pathlib import Path
 import can
 import pytest
 
+from roadest_can.buildinfo import is_compiled
 from roadest_can.gateway.buslink import BusLink
 from roadest_can.gateway.daemon import GatewayDaemon
 
@@ -79,16 +80,6 @@ def test_signal_stops_the_gateway_within_a_second(tmp_path, bus, state_line, sig
     assert elapsed < STOP_BOUND_S, f"{elapsed:.2f} s from the signal to the exit"
 
 
-class NeverOpens:
-    """``open_bus`` of a bus that is gone (counts its attempts)."""
-
-    attempts = 0
-
-    def __call__(self) -> can.BusABC:
-        NeverOpens.attempts += 1
-        raise can.CanOperationError("No such device", error_code=errno.ENODEV)
-
-
 class OpensOnceThenFails:
     """A bus that works once, then fails every receive and every reopen (the link reopening)."""
 
@@ -110,7 +101,7 @@ class OpensOnceThenFails:
         return bus
 
 
-def _daemon(config, open_bus, monkeypatch, max_runtime_s=None) -> GatewayDaemon:
+def _daemon(config, open_bus, monkeypatch) -> GatewayDaemon:
     bus = dataclasses.replace(config.bus, interface="virtual", channel="shutdown",
                               reconnect_initial_s=0.05, reconnect_max_s=5.0)  # fmt: skip
     cfg = dataclasses.replace(config, bus=bus)
@@ -120,7 +111,7 @@ def _daemon(config, open_bus, monkeypatch, max_runtime_s=None) -> GatewayDaemon:
         real_init(self, bus_config, filters, open_bus=open_bus)
 
     monkeypatch.setattr(BusLink, "__init__", init)
-    return GatewayDaemon(cfg, None, max_runtime_s=max_runtime_s)
+    return GatewayDaemon(cfg, None)
 
 
 def _run_in_thread(daemon: GatewayDaemon) -> threading.Thread:
@@ -129,17 +120,29 @@ def _run_in_thread(daemon: GatewayDaemon) -> threading.Thread:
     return thread
 
 
-def test_duration_is_honoured_while_the_bus_never_opens(config, monkeypatch) -> None:
-    daemon = _daemon(config, NeverOpens(), monkeypatch, max_runtime_s=0.5)
+@pytest.fixture
+def config(config, tmp_path):
+    """The default config, its status file in ``tmp_path``."""
+    state = dataclasses.replace(config.state, status_file=str(tmp_path / "status.json"))
+    return dataclasses.replace(config, state=state)
+
+
+def test_duration_is_honoured_while_the_bus_never_opens(config) -> None:
+    daemon = GatewayDaemon(config.with_bus(NEVER_OPENS), None, max_runtime_s=0.5)
     started = time.monotonic()
     thread = _run_in_thread(daemon)
     thread.join(10.0)
     elapsed = time.monotonic() - started
     assert not thread.is_alive()
     assert 0.5 <= elapsed < 0.5 + STOP_BOUND_S  # not the 30 s start-up timeout
-    assert NeverOpens.attempts >= 1 and daemon.final_stats is not None
+    assert daemon.link is not None and daemon.link.counters.open_failures >= 1
+    assert daemon.final_stats is not None and "bus=DOWN" in daemon.final_stats
 
 
+@pytest.mark.skipif(
+    is_compiled("roadest_can.gateway.daemon"),
+    reason="injects a failing bus into the daemon's BusLink, which compiled code cannot patch",
+)
 def test_stop_while_reopening_the_bus(config, monkeypatch) -> None:
     opener = OpensOnceThenFails()
     daemon = _daemon(config, opener, monkeypatch)
