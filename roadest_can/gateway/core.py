@@ -231,8 +231,7 @@ class GatewayCore:
         self._stop_filter()
         self._omega_rad_s = None
         self._newest_sample_s = -math.inf
-        self._next_estimate_s = None
-        self._next_status_s = None
+        self.restart_outputs()
         self.gate.restart()
 
     # -- tick -------------------------------------------------------------------------------------
