@@ -102,7 +102,10 @@ def _command_module(argv: list[str]) -> str | None:
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     parser = build_parser(_command_module(argv))
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # a bad flag (its one line is printed), --help, --version
+        return exc.code if isinstance(exc.code, int) else 2
     configure_logging(args.verbose)
     if not args.verbose:  # a command's noisy loggers, quiet unless -v (e.g. replay's gate)
         for name, level in getattr(args, "log_levels", {}).items():
