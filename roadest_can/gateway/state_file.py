@@ -31,10 +31,15 @@ def save_state(path: Path, snapshot: dict[str, Any], saved_at_s: float) -> None:
         raise
 
 
+#: bytes; far more than any snapshot: what is read of a state file at most
+MAX_STATE_BYTES = 1 << 20
+
+
 def load_state(path: Path) -> dict[str, Any] | None:
     """The saved estimator snapshot, or ``None`` (logged) when absent or unusable."""
     try:
-        document = json.loads(path.read_text())
+        with path.open("rb") as handle:  # a state file is small: never read a device to its end
+            document = json.loads(handle.read(MAX_STATE_BYTES).decode("utf-8"))
     except FileNotFoundError:
         return None
     except (OSError, ValueError) as exc:

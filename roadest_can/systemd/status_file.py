@@ -25,6 +25,8 @@ from roadest_can.errors import InvalidInputError
 STATUS_FILE_VAR = "ROADEST_CAN_STATUS_FILE"
 STATUS_FILE_NAME = "status.json"
 DEFAULT_STATUS_PATH = Path("/run/roadest-can") / STATUS_FILE_NAME
+#: bytes; a status file is a few hundred: anything read beyond this is not one
+MAX_STATUS_BYTES = 65536
 #: clock difference tolerated between writer and reader before a file counts as "from the future"
 FUTURE_TOLERANCE_S = 1.0
 
@@ -84,7 +86,8 @@ def write_status(path: Path, status: ServiceStatus) -> None:
 def read_status(path: Path) -> ServiceStatus:
     """Parse a status file; :class:`InvalidInputError` names the file and what is wrong."""
     try:
-        record = json.loads(path.read_text(encoding="utf-8"))
+        with path.open("rb") as handle:  # at most what a status file can be: not /dev/zero
+            record = json.loads(handle.read(MAX_STATUS_BYTES).decode("utf-8"))
     except FileNotFoundError:
         raise InvalidInputError(f"{path}: no status file (is the gateway running?)") from None
     except (OSError, ValueError) as exc:

@@ -139,3 +139,15 @@ def test_help_texts_are_plain() -> None:
     assert "--max-gap" in result.stdout
     score_help = run_cli(["score", "--help"], Path.cwd()).stdout
     assert "SimTruth" in score_help and "--merge" in score_help and "``" not in score_help
+
+
+def test_devices_as_state_and_status_files_are_not_read_to_their_end(tmp_path: Path) -> None:
+    """/dev/zero as the state file or the status file: the gateway starts (without the state) and
+    health answers, both promptly (timeouts: a read without end fails the test)."""
+    (tmp_path / "gw.yaml").write_text("state:\n  file: /dev/zero\n")
+    env = {"ROADEST_CAN_STATUS_FILE": str(tmp_path / "status.json")}
+    result = run_cli(["gateway", "--config", "gw.yaml", "--bus", "virtual:zero", "--duration",
+                      "0.3"], tmp_path, env=env)  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    health = run_cli(["health", "--status-file", "/dev/zero"], tmp_path)
+    assert health.returncode == 1 and health.stdout.startswith("unhealthy: /dev/zero: unreadable")
