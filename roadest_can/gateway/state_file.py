@@ -16,7 +16,12 @@ FORMAT_VERSION = 1
 
 
 def save_state(path: Path, snapshot: dict[str, Any], saved_at_s: float) -> None:
-    """Write ``snapshot`` as JSON via a temporary file and ``os.replace`` (never half-written)."""
+    """Write ``snapshot`` as JSON via a temporary file and ``os.replace`` (never half-written).
+
+    A path that exists and is not a regular file (``/dev/null`` in a config) is refused with
+    ``ValueError``: the rename would replace the device node."""
+    if path.exists() and not path.is_file():
+        raise ValueError(f"{path} is not a regular file")
     path.parent.mkdir(parents=True, exist_ok=True)
     document = {"format": FORMAT_VERSION, "saved_at_s": saved_at_s, "estimator": snapshot}
     fd, tmp = tempfile.mkstemp(prefix=path.name, suffix=".tmp", dir=path.parent)

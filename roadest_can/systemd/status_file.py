@@ -13,6 +13,7 @@ previous boot carries a monotonic time in the future or far in the past, so it i
 from __future__ import annotations
 
 import enum
+import errno
 import json
 import os
 import tempfile
@@ -72,6 +73,8 @@ def write_status(path: Path, status: ServiceStatus) -> None:
     """Replace the status file atomically, so a reader never sees half a file."""
     record = asdict(status)
     record["state"] = status.state.value
+    if path.exists() and not path.is_file():  # renaming onto a device would replace the node
+        raise IsADirectoryError(errno.EISDIR, "not a regular file", str(path))
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
     try:

@@ -151,3 +151,18 @@ def test_devices_as_state_and_status_files_are_not_read_to_their_end(tmp_path: P
     assert result.returncode == 0, result.stderr
     health = run_cli(["health", "--status-file", "/dev/zero"], tmp_path)
     assert health.returncode == 1 and health.stdout.startswith("unhealthy: /dev/zero: unreadable")
+
+
+def test_state_and_status_files_never_replace_a_device(tmp_path: Path) -> None:
+    import os
+
+    from roadest_can.gateway.state_file import save_state
+    from roadest_can.systemd.status_file import ServiceState, ServiceStatus, write_status
+
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)  # a special file as harmless as /dev/null would not be
+    with pytest.raises(ValueError, match="not a regular file"):
+        save_state(fifo, {"theta": 1.0}, 0.0)
+    with pytest.raises(OSError, match="not a regular file"):
+        write_status(fifo, ServiceStatus(ServiceState.RUNNING, 0.0, 0.0, 1))
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["pipe"] and not fifo.is_file()
