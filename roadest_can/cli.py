@@ -21,7 +21,7 @@ import sys
 from typing import NoReturn
 
 from roadest_can import __version__, buildinfo, commands
-from roadest_can.errors import RoadestError
+from roadest_can.errors import RoadestError, one_line
 
 log = logging.getLogger(__name__)
 
@@ -119,14 +119,14 @@ def main(argv: list[str] | None = None) -> int:
     except RoadestError as exc:
         if args.verbose >= 2:
             log.exception("%s failed", prog)
-        print(f"{prog}: error: {exc}", file=sys.stderr)
+        print(f"{prog}: error: {one_line(str(exc))}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         return 130
     except OSError as exc:  # a file or device the command could not use (named by the error)
         if args.verbose >= 2:
             log.exception("%s failed", prog)
-        print(f"{prog}: error: {_os_error_text(exc)}", file=sys.stderr)
+        print(f"{prog}: error: {one_line(_os_error_text(exc))}", file=sys.stderr)
         return 2
     except Exception as exc:  # a bug: still one line, the traceback with -vv
         if args.verbose >= 2:

@@ -7,6 +7,14 @@ command line can turn it into a one-line message and exit status 2.
 from __future__ import annotations
 
 
+def one_line(text: str) -> str:
+    """``text`` with its control characters escaped (a newline as ``\\n``): an error message
+    is one line, whatever a damaged file put into the key or the value it quotes."""
+    if text.isprintable():
+        return text
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
+
+
 class RoadestError(Exception):
     """Base of every roadest-can error."""
 
@@ -21,7 +29,7 @@ class ConfigError(RoadestError):
         self.source = str(source)
         self.item = item
         self.problem = problem
-        super().__init__(f"{self.source}: {item}: {problem}")
+        super().__init__(one_line(f"{self.source}: {item}: {problem}"))
 
 
 class InvalidInputError(RoadestError, ValueError):
@@ -55,7 +63,7 @@ class InputFileError(RoadestError):
         self.line = line
         self.problem = problem
         where = self.path if line is None else f"{self.path}:{line}"
-        super().__init__(f"{where}: {problem}")
+        super().__init__(one_line(f"{where}: {problem}"))
 
 
 class UsageError(RoadestError):
@@ -65,4 +73,4 @@ class UsageError(RoadestError):
     def __init__(self, option: str, problem: str) -> None:
         self.option = option
         self.problem = problem
-        super().__init__(f"{option}: {problem}")
+        super().__init__(one_line(f"{option}: {problem}"))
