@@ -6,15 +6,13 @@ import gzip
 
 import can
 import pytest
+from fuzzing import PYTHON_CAN_FORMATS  # noqa: I001  (the test directory is on sys.path)
 
 from roadest_can.canlog import iter_log
 from roadest_can.ecu.player import write_log
 from roadest_can.ecu.traffic import TrafficConfig, generate
 from roadest_can.physics.params import load_vehicle_params
 from roadest_can.physics.scenario import load_scenario
-
-#: formats python-can reads for the replay (besides candump text, read by our own reader)
-PYTHON_CAN_FORMATS = ("asc", "blf", "trc", "csv", "db", "log.gz")
 
 
 @pytest.fixture(scope="session")

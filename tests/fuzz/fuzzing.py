@@ -8,6 +8,8 @@ from pathlib import Path
 
 from hypothesis import HealthCheck, settings
 
+#: formats python-can reads for the replay (besides candump text, read by our own reader)
+PYTHON_CAN_FORMATS = ("asc", "blf", "trc", "csv", "db", "log.gz")
 #: inputs per target in ``make test``
 DEFAULT_EXAMPLES = 200
 CORPUS = Path(__file__).parent / "corpus"

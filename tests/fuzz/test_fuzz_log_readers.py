@@ -8,8 +8,7 @@ import string
 from pathlib import Path
 
 import pytest
-from conftest import PYTHON_CAN_FORMATS  # noqa: I001  (the test directory is on sys.path)
-from fuzzing import corpus, fuzz_settings
+from fuzzing import PYTHON_CAN_FORMATS, corpus, fuzz_settings
 from hypothesis import given
 from hypothesis import strategies as st
 
