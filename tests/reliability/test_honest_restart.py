@@ -38,6 +38,13 @@ def frames() -> list[can.Message]:
     return list(generate(load_scenario("paper"), load_vehicle_params(), traffic))
 
 
+@pytest.fixture(scope="module")
+def frames_100hz() -> list[can.Message]:
+    """The inputs at 100 Hz, as production buses send wheel speeds."""
+    traffic = TrafficConfig(input_rate_hz=100.0, start_time_s=START_S)
+    return list(generate(load_scenario("paper"), load_vehicle_params(), traffic))
+
+
 def _with_outage(frames: list[can.Message], length_s: float, kind: str) -> list[can.Message]:
     begin, end = START_S + OUTAGE_AT_S, START_S + OUTAGE_AT_S + length_s
     out = []
@@ -56,6 +63,19 @@ def _with_outage(frames: list[can.Message], length_s: float, kind: str) -> list[
 @pytest.mark.parametrize("kind", ["drop", "crc"])
 @pytest.mark.parametrize("length_s", LENGTHS_S)
 def test_outage_restart_is_honest(tmp_path: Path, frames, config, kind, length_s) -> None:
+    _check_restart(tmp_path, frames, config, kind, length_s, period_s=0.001)
+
+
+@pytest.mark.parametrize("length_s", [0.2, 0.5, 1.0])
+def test_outage_restart_is_honest_at_100_hz(tmp_path: Path, frames_100hz, config, length_s):
+    _check_restart(tmp_path, frames_100hz, config, "crc", length_s, period_s=0.01)
+
+
+def _check_restart(
+    tmp_path: Path, frames, config, kind: str, length_s: float, period_s: float
+) -> None:
+    """Not OK from the input's timeout (10 periods) into the outage until the filter has
+    converged again, theta held all that time, converged within 1 s, then close to the truth."""
     log = tmp_path / "outage.log"
     write_log(_with_outage(frames, length_s, kind), log)
     est_csv = tmp_path / "est.csv"
@@ -67,11 +87,12 @@ def test_outage_restart_is_honest(tmp_path: Path, frames, config, kind, length_s
                 csv.DictReader(f)]  # fmt: skip
     scenario = load_scenario("paper")
     back_s = OUTAGE_AT_S + length_s
-    during = [r for r in rows if OUTAGE_AT_S + 0.02 <= r[0] < back_s + min(length_s, HOLD_S)]
+    stale_s = OUTAGE_AT_S + 10 * period_s + 0.01  # fresh until its timeout: then SENSOR_TIMEOUT
+    during = [r for r in rows if stale_s <= r[0] < back_s + min(length_s, HOLD_S)]
     assert during and all(status != "OK" for _, _, status in during), during[:3]
     first_ok = next(r for r in rows if r[0] >= back_s and r[2] == "OK")
     assert first_ok[0] - back_s < 1.0  # converged again, not stuck
-    held = [theta for t, theta, _ in rows if OUTAGE_AT_S + 0.02 <= t < first_ok[0]]
+    held = [theta for t, theta, _ in rows if stale_s <= t < first_ok[0]]
     assert max(held) - min(held) < 1e-6  # theta held, not driven by stale states
     after = [(t, theta) for t, theta, s in rows if back_s <= t < back_s + 2.0 and s == "OK"]
     worst = max(abs(theta - scenario.theta_at(t)) for t, theta in after)
