@@ -9,10 +9,19 @@ import threading
 
 import can
 
+from roadest_can.argtypes import (
+    fraction,
+    frame_rate,
+    nonneg_float,
+    positive_float,
+    seed,
+    timestamp_s,
+)
 from roadest_can.ecu.faults import FaultConfig, FaultInjector
 from roadest_can.ecu.player import play_realtime, write_log
 from roadest_can.ecu.traffic import TrafficConfig, generate
-from roadest_can.errors import BusError, ConfigError
+from roadest_can.errors import BusError, ConfigError, UsageError
+from roadest_can.outfile import check_outputs
 from roadest_can.physics.params import load_vehicle_params
 from roadest_can.physics.scenario import load_scenario
 
@@ -28,25 +37,31 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--bus", default="socketcan:vcan0", help="INTERFACE:CHANNEL (real time)")
     parser.add_argument("--log", metavar="OUT.log", help="write a candump -L log instead, fast")
     parser.add_argument("--vehicle", help="vehicle parameter YAML (default configs/vehicle.yaml)")
-    parser.add_argument("--rate", type=float, metavar="HZ", help="input frame rate (lower it)")
-    parser.add_argument("--noise-variance", type=float, metavar="R", help="override the scenario R")
-    parser.add_argument("--seed", type=int, help="override the scenario's noise seed")
-    parser.add_argument("--start-time", type=float, default=0.0, help="first timestamp of --log")
+    parser.add_argument(
+        "--rate", type=positive_float, metavar="HZ", help="input frame rate (lower it)"
+    )
+    parser.add_argument(
+        "--noise-variance", type=nonneg_float, metavar="R", help="override the scenario R"
+    )
+    parser.add_argument("--seed", type=seed, help="override the scenario's noise seed")
+    parser.add_argument(
+        "--start-time", type=timestamp_s, default=0.0, help="first timestamp of --log"
+    )
     parser.add_argument("--channel", default=None, help="channel name written into --log")
     parser.add_argument(
-        "--max-late", type=float, default=0.005, metavar="S",
+        "--max-late", type=nonneg_float, default=0.005, metavar="S",
         help="skip a frame the player is more than this late for (default 5 ms; raise it on a "
         "slow or emulated machine)",
     )  # fmt: skip
     faults = parser.add_argument_group("fault injection (fractions of input frames)")
-    faults.add_argument("--drop", type=float, default=0.0)
-    faults.add_argument("--corrupt-crc", type=float, default=0.0)
-    faults.add_argument("--skip-counter", type=float, default=0.0)
-    faults.add_argument("--repeat-counter", type=float, default=0.0)
-    faults.add_argument("--freeze-omega", nargs=2, type=float, metavar=("FROM_S", "UNTIL_S"))
-    faults.add_argument("--foreign-load", type=float, default=0.0, metavar="FPS",
+    faults.add_argument("--drop", type=fraction, default=0.0)
+    faults.add_argument("--corrupt-crc", type=fraction, default=0.0)
+    faults.add_argument("--skip-counter", type=fraction, default=0.0)
+    faults.add_argument("--repeat-counter", type=fraction, default=0.0)
+    faults.add_argument("--freeze-omega", nargs=2, type=nonneg_float, metavar=("FROM_S", "UNTIL_S"))
+    faults.add_argument("--foreign-load", type=frame_rate, default=0.0, metavar="FPS",
                         help="foreign frames per second")  # fmt: skip
-    faults.add_argument("--fault-seed", type=int, default=FaultConfig.seed)
+    faults.add_argument("--fault-seed", type=seed, default=FaultConfig.seed)
     parser.set_defaults(func=run)
 
 
@@ -57,8 +72,27 @@ def _split_bus(spec: str) -> tuple[str, str]:
     return interface, channel
 
 
+#: Hz; the highest input rate: more wheel-speed frames than a CAN bus could carry is a typo
+MAX_INPUT_RATE_HZ = 10_000.0
+
+
 def run(args: argparse.Namespace) -> int:
+    if args.rate is not None and args.rate > MAX_INPUT_RATE_HZ:
+        raise UsageError("--rate", f"must be at most {MAX_INPUT_RATE_HZ:g} Hz, got {args.rate:g}")
     scenario = load_scenario(args.scenario)
+    if args.log:
+        inputs = [("--scenario", scenario.source), ("--vehicle", args.vehicle)]
+        check_outputs([("--log", args.log)], inputs)
+    if args.freeze_omega is not None:
+        begin_s, end_s = args.freeze_omega
+        if not begin_s < end_s:
+            raise UsageError("--freeze-omega", f"FROM_S must be before UNTIL_S, got {begin_s:g} "
+                             f"{end_s:g}")  # fmt: skip
+        if begin_s >= scenario.duration_s:
+            end = f"{scenario.name} ({scenario.duration_s:g} s)"
+            raise UsageError(
+                "--freeze-omega", f"FROM_S {begin_s:g} is after the end of {end}: nothing freezes"
+            )
     overrides = {}
     if args.noise_variance is not None:
         overrides["noise_variance"] = args.noise_variance

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 
+from roadest_can.argtypes import duration_s
 from roadest_can.gateway.daemon import GatewayDaemon, apply_vehicle_flags, config_for
 
 
@@ -16,7 +17,10 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--vehicle", help="vehicle profile: a name in configs/vehicles/ or a YAML")
     parser.add_argument("--signal-map", help="signal-map YAML, overrides inputs.signal_map")
     parser.add_argument(
-        "--duration", type=float, metavar="S", help="stop after this many seconds (tests, demos)"
+        "--duration",
+        type=duration_s,
+        metavar="S",
+        help="stop after this many seconds (tests, demos)",
     )
     parser.add_argument("--check-config", action="store_true", help="validate the config and exit")
     parser.set_defaults(func=run)

@@ -12,6 +12,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import can
+
 from roadest_can.errors import ConfigError
 from roadest_can.resources import config_path
 from roadest_can.systemd.status_file import status_path
@@ -38,6 +40,14 @@ class BusConfig:
     reconnect_max_s: float = 5.0
 
     def __post_init__(self) -> None:
+        if self.interface not in can.VALID_INTERFACES:
+            raise ConfigError(
+                "gateway config", "bus.interface",
+                f"unknown python-can interface {self.interface!r} (one of: "
+                f"{', '.join(sorted(can.VALID_INTERFACES))})",
+            )  # fmt: skip
+        if not self.channel:
+            raise ConfigError("gateway config", "bus.channel", "must not be empty")
         if self.receive not in RECEIVE_MODES:
             raise ConfigError(
                 "gateway config", "bus.receive", f"must be one of {', '.join(RECEIVE_MODES)}"
@@ -74,11 +84,15 @@ class OutputConfig:
     estimator_status_period_s: float = 0.100  #: GenMsgCycleTime of EstimatorStatus
     fd: bool = False  #: send our frames as CAN FD (the bus must be fd too)
     converged_theta_std: float = 0.08  #: status CONVERGING while theta_std is above this
-    #: s; inputs back within this gap: the filter goes on; after a longer one it restarts
+    #: s; after a gap between samples longer than this the filter restarts from the held theta
+    #: alone (a shorter outage restarts it from its state of before: gateway/core.py)
     max_gap_s: float = 0.5
+    #: s; an input silent longer than this (and than its freshness timeout) is an outage: the
+    #: filter restarts after it (5 periods of a 100 Hz input; shorter hiccups are bridged)
+    outage_s: float = 0.05
 
     def __post_init__(self) -> None:
-        for name in ("road_estimate_period_s", "estimator_status_period_s"):
+        for name in ("road_estimate_period_s", "estimator_status_period_s", "outage_s"):
             if not getattr(self, name) > 0:
                 raise ConfigError("gateway config", f"outputs.{name}", "must be > 0")
 
@@ -112,6 +126,11 @@ class GatewayConfig:
         interface, sep, channel = spec.partition(":")
         if not sep or not interface or not channel:
             raise ConfigError("--bus", spec, "expected INTERFACE:CHANNEL, e.g. socketcan:vcan0")
+        if interface not in can.VALID_INTERFACES:
+            raise ConfigError(
+                "--bus", spec, f"unknown python-can interface {interface!r} (one of: "
+                f"{', '.join(sorted(can.VALID_INTERFACES))})",
+            )  # fmt: skip
         return dataclasses.replace(
             self, bus=dataclasses.replace(self.bus, interface=interface, channel=channel)
         )

@@ -16,7 +16,12 @@ FORMAT_VERSION = 1
 
 
 def save_state(path: Path, snapshot: dict[str, Any], saved_at_s: float) -> None:
-    """Write ``snapshot`` as JSON via a temporary file and ``os.replace`` (never half-written)."""
+    """Write ``snapshot`` as JSON via a temporary file and ``os.replace`` (never half-written).
+
+    A path that exists and is not a regular file (``/dev/null`` in a config) is refused with
+    ``ValueError``: the rename would replace the device node."""
+    if path.exists() and not path.is_file():
+        raise ValueError(f"{path} is not a regular file")
     path.parent.mkdir(parents=True, exist_ok=True)
     document = {"format": FORMAT_VERSION, "saved_at_s": saved_at_s, "estimator": snapshot}
     fd, tmp = tempfile.mkstemp(prefix=path.name, suffix=".tmp", dir=path.parent)
@@ -31,10 +36,15 @@ def save_state(path: Path, snapshot: dict[str, Any], saved_at_s: float) -> None:
         raise
 
 
+#: bytes; far more than any snapshot: what is read of a state file at most
+MAX_STATE_BYTES = 1 << 20
+
+
 def load_state(path: Path) -> dict[str, Any] | None:
     """The saved estimator snapshot, or ``None`` (logged) when absent or unusable."""
     try:
-        document = json.loads(path.read_text())
+        with path.open("rb") as handle:  # a state file is small: never read a device to its end
+            document = json.loads(handle.read(MAX_STATE_BYTES).decode("utf-8"))
     except FileNotFoundError:
         return None
     except (OSError, ValueError) as exc:

@@ -124,6 +124,19 @@ class VehicleCore:
         self.estimates.continue_from(previous.estimates)
         self.status_frames.continue_from(previous.status_frames)
 
+    def discontinuity(self) -> None:
+        """The time line of the input broke (replay: a gap longer than its limit, or time going
+        back): samples not yet applied are dropped, speed and bias start over (the road's
+        posterior and the radius calibration stay), the inputs count as never seen, and the
+        output schedules start again at the next tick. Counters and the held theta stay."""
+        self._pending = []
+        self._input_t = {}
+        self._wheel_seen = {}
+        self._last_tick_s = None
+        self.estimator.restart_keeping_road()
+        self.gate.restart()
+        self.restart_outputs()
+
     def restart_outputs(self) -> None:
         """Re-anchor the output schedules at the next tick (the daemon's wall clock stepped)."""
         self.estimates.restart()

@@ -380,6 +380,11 @@ class InputGate:
         inp = self._by_kind.get(kind)
         return inp is not None and inp.freshness.is_fresh(t_s)
 
+    def timeout_s(self, kind: str) -> float:
+        """s; how long input ``kind`` may be silent and still count as fresh (inf: absent)."""
+        inp = self._by_kind.get(kind)
+        return math.inf if inp is None else inp.freshness.timeout_s
+
     def rejections_by_group(self) -> dict[str, int]:
         """Rejections summed as ``EstimatorStatus`` counts: ``format``, ``e2e`` and ``value``."""
         groups = {"format": 0, "e2e": 0, "value": 0}
@@ -390,6 +395,15 @@ class InputGate:
     @property
     def rejected(self) -> int:
         return sum(self.rejections.values())
+
+    def restart(self) -> None:
+        """The time line of the traffic broke (replay: a long gap, or time going back): every
+        input starts afresh, as never seen, and its counter resynchronises. The learned periods
+        and the counts stay."""
+        for inp in self._inputs.values():
+            inp.freshness.restart()
+            if inp.counter is not None:
+                inp.counter.reset()
 
     # ----------------------------------------------------------------- hot path
     def _reject(self, reason: RejectReason, msg: Frame, detail: object = "") -> None:

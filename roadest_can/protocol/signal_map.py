@@ -32,7 +32,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import yaml
 from cantools.database import Database
 from cantools.database.can.message import Message
 
@@ -40,6 +39,7 @@ from roadest_can.errors import ConfigError
 from roadest_can.protocol.checksum import ALGORITHMS
 from roadest_can.protocol.counter import CounterConfig
 from roadest_can.protocol.dbc import load_dbc
+from roadest_can.yamlfile import load_yaml
 
 #: wheel-speed units and their factor to rad/s (``None``: divide by the wheel radius)
 OMEGA_UNITS = ("km/h", "m/s", "rpm", "rad/s")
@@ -295,17 +295,7 @@ def load_any_signal_map(path: str | os.PathLike[str]) -> SignalMap | VehicleSign
 
 def _read_yaml(path: str | os.PathLike[str]) -> Any:
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ConfigError(path, "file", exc.strerror or str(exc)) from exc
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        item = f"line {mark.line + 1}" if mark is not None else "YAML"
-        raise ConfigError(path, item, f"invalid YAML: {getattr(exc, 'problem', exc)}") from exc
-    return data
+    return load_yaml(path)
 
 
 # ------------------------------------------------------------------------------ vehicle maps

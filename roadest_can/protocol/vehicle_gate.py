@@ -178,6 +178,15 @@ class VehicleGate:
         self.rejections: dict[RejectReason, int] = dict.fromkeys(RejectReason, 0)
         self._log = RateLimitedLog(log, log_interval_s)
 
+    def restart(self) -> None:
+        """The time line of the traffic broke (replay: a long gap, or time going back): every
+        message starts afresh, as never seen, and its counter resynchronises (as
+        :meth:`InputGate.restart`). The learned periods and the counts stay."""
+        for inp in self._inputs.values():
+            inp.freshness.restart()
+            if inp.counter is not None:
+                inp.counter.reset()
+
     # ----------------------------------------------------------------- queries
     @property
     def kinds(self) -> tuple[str, ...]:

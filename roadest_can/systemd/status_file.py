@@ -13,6 +13,7 @@ previous boot carries a monotonic time in the future or far in the past, so it i
 from __future__ import annotations
 
 import enum
+import errno
 import json
 import os
 import tempfile
@@ -25,6 +26,8 @@ from roadest_can.errors import InvalidInputError
 STATUS_FILE_VAR = "ROADEST_CAN_STATUS_FILE"
 STATUS_FILE_NAME = "status.json"
 DEFAULT_STATUS_PATH = Path("/run/roadest-can") / STATUS_FILE_NAME
+#: bytes; a status file is a few hundred: anything read beyond this is not one
+MAX_STATUS_BYTES = 65536
 #: clock difference tolerated between writer and reader before a file counts as "from the future"
 FUTURE_TOLERANCE_S = 1.0
 
@@ -70,6 +73,8 @@ def write_status(path: Path, status: ServiceStatus) -> None:
     """Replace the status file atomically, so a reader never sees half a file."""
     record = asdict(status)
     record["state"] = status.state.value
+    if path.exists() and not path.is_file():  # renaming onto a device would replace the node
+        raise IsADirectoryError(errno.EISDIR, "not a regular file", str(path))
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
     try:
@@ -84,7 +89,8 @@ def write_status(path: Path, status: ServiceStatus) -> None:
 def read_status(path: Path) -> ServiceStatus:
     """Parse a status file; :class:`InvalidInputError` names the file and what is wrong."""
     try:
-        record = json.loads(path.read_text(encoding="utf-8"))
+        with path.open("rb") as handle:  # at most what a status file can be: not /dev/zero
+            record = json.loads(handle.read(MAX_STATUS_BYTES).decode("utf-8"))
     except FileNotFoundError:
         raise InvalidInputError(f"{path}: no status file (is the gateway running?)") from None
     except (OSError, ValueError) as exc:
@@ -110,8 +116,10 @@ def assess(status: ServiceStatus, now_monotonic_s: float, max_age_s: float) -> t
     age_s = now_monotonic_s - status.updated_monotonic_s
     if age_s < -FUTURE_TOLERANCE_S:
         return False, f"status written {-age_s:.1f} s in the future (stale file from another boot)"
-    if age_s > max_age_s:
-        return False, f"status is {age_s:.1f} s old (limit {max_age_s:g} s): the loop is stuck"
+    if status.state is ServiceState.STOPPING:  # a clean stop writes this last: not a stuck loop
+        return False, f"stopped {max(age_s, 0.0):.1f} s ago: {status.detail}".rstrip(": ")
     if status.state is not ServiceState.RUNNING:
         return False, f"state {status.state.value}: {status.detail}".rstrip(": ")
+    if age_s > max_age_s:
+        return False, f"status is {age_s:.1f} s old (limit {max_age_s:g} s): the loop is stuck"
     return True, f"running, updated {max(age_s, 0.0):.1f} s ago: {status.detail}".rstrip(": ")
