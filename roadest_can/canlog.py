@@ -6,8 +6,7 @@
 python-can's :class:`can.io.CanutilsLogReader` reads the same format into :class:`can.Message`
 objects; this reader yields :class:`Frame` objects that carry the same attribute names (so the
 protocol gate accepts either) at a fraction of the cost, and can skip uninteresting ids before
-parsing their payload. Other formats (``.asc``, ``.blf``, ``.trc`` ...) go through
-:class:`can.LogReader`.
+parsing their payload. Other formats (ASC, BLF, TRC, MF4 ...) go through python-can's readers.
 """
 
 from __future__ import annotations
@@ -18,6 +17,7 @@ from typing import TextIO
 
 import can
 
+from roadest_can import logformat
 from roadest_can.errors import ConfigError
 from roadest_can.frame import Frame
 
@@ -108,19 +108,17 @@ def iter_candump(file: TextIO, ids: Collection[int] | None = None) -> Iterator[F
 
 
 def iter_log(path: str | Path, ids: Collection[int] | None = None) -> Iterator[Frame]:
-    """Frames of any log python-can reads; candump text (``.log``) by the fast reader."""
+    """Frames of any log python-can reads, gzip-compressed or not, its format recognised from
+    its content (:mod:`roadest_can.logformat`); candump text by the fast reader."""
     path = Path(path)
     if not path.exists():
         raise ConfigError(path, "log", "file not found")
-    if path.suffix.lower() in (".log", ".txt", ".candump"):
-        with path.open("r", encoding="ascii", errors="replace") as file:
+    fmt = logformat.detect(path)
+    if fmt.kind is logformat.LogKind.CANDUMP:
+        with logformat.open_text(path, fmt) as file:
             yield from iter_candump(file, ids)
         return
-    try:
-        reader = can.LogReader(str(path))
-    except ValueError as exc:
-        raise ConfigError(path, "log format", str(exc)) from None
-    for msg in reader:
+    for msg in logformat.iter_messages(path, fmt):
         yield Frame.from_message(msg)
 
 

@@ -6,6 +6,7 @@ import argparse
 import logging
 import sys
 
+from roadest_can.gateway.config import GatewayConfig
 from roadest_can.gateway.daemon import apply_vehicle_flags, config_for
 from roadest_can.replay import replay, stderr_progress
 
@@ -19,18 +20,29 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
     )  # fmt: skip
     parser.add_argument("log", metavar="IN.log", help="candump -L log (or .asc/.blf/.trc ...)")
     parser.add_argument("--out", required=True, metavar="OUT.log", help="candump log of estimates")
-    parser.add_argument("--config", help="gateway YAML (default configs/gateway.yaml)")
-    parser.add_argument("--vehicle", help="vehicle profile: a name in configs/vehicles/ or a YAML")
-    parser.add_argument("--signal-map", help="signal-map YAML, overrides inputs.signal_map")
+    add_config_options(parser)
     parser.add_argument("--csv", metavar="EST.csv", help="also write the estimates as CSV")
     parser.add_argument("--merge", action="store_true", help="write the input frames to OUT too")
     parser.add_argument("--quiet", action="store_true", help="no progress or summary")
     parser.set_defaults(func=run)
 
 
-def run(args: argparse.Namespace) -> int:
+def add_config_options(parser: argparse.ArgumentParser) -> None:
+    """The options that choose what a replay runs with (config, vehicle, signal map). ``fleet``
+    takes the same ones through here: an option added here is an option of both."""
+    parser.add_argument("--config", help="gateway YAML (default configs/gateway.yaml)")
+    parser.add_argument("--vehicle", help="vehicle profile: a name in configs/vehicles/ or a YAML")
+    parser.add_argument("--signal-map", help="signal-map YAML, overrides inputs.signal_map")
+
+
+def config_from_args(args: argparse.Namespace) -> GatewayConfig:
+    """The gateway config the options of :func:`add_config_options` select."""
     config, _ = config_for(args.config, None)
-    config = apply_vehicle_flags(config, args.vehicle, args.signal_map)
+    return apply_vehicle_flags(config, args.vehicle, args.signal_map)
+
+
+def run(args: argparse.Namespace) -> int:
+    config = config_from_args(args)
     progress = stderr_progress if sys.stderr.isatty() and not args.quiet else None
     report = replay(args.log, args.out, config, csv_path=args.csv, merge=args.merge,
                     progress=progress)  # fmt: skip

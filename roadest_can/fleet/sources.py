@@ -1,0 +1,67 @@
+"""The logs a fleet run replays, from command-line arguments: files, directories and globs."""
+
+from __future__ import annotations
+
+import glob
+from collections.abc import Iterable
+from dataclasses import dataclass
+from pathlib import Path
+
+from roadest_can.errors import ConfigError
+from roadest_can.logformat import LOG_SUFFIXES
+
+
+@dataclass(frozen=True)
+class LogSource:
+    """One log to replay."""
+
+    path: Path  #: absolute path of the log
+    vehicle: str  #: first directory below a directory argument (``DIR/<vehicle>/...``), else ""
+
+
+def is_log_name(path: Path) -> bool:
+    """A file name a directory scan takes as a log: a known suffix, optionally then ``.gz``."""
+    suffixes = [s.lower() for s in path.suffixes]
+    if suffixes and suffixes[-1] == ".gz":
+        suffixes.pop()
+    return bool(suffixes) and suffixes[-1] in LOG_SUFFIXES
+
+
+def _vehicle_under(root: Path, path: Path) -> str:
+    parts = path.relative_to(root).parts
+    return parts[0] if len(parts) > 1 else ""
+
+
+def find_logs(specs: Iterable[str]) -> list[LogSource]:
+    """Every log named by ``specs``, each once, sorted by path.
+
+    A file is taken whatever its name (its format comes from its content); a directory is
+    searched recursively for files with a log suffix (``.log``, ``.asc``, ``.blf``, ``.trc``,
+    ``.mf4`` ..., also ``.gz``-compressed), the sub-directory holding a log being its vehicle
+    (``DIR/<vehicle>/<log>``); anything else is a glob. An argument that names nothing is a
+    :class:`ConfigError` (a typo must not shrink the fleet silently).
+    """
+    found: dict[Path, LogSource] = {}
+
+    def add(path: Path, vehicle: str = "") -> None:
+        path = path.resolve()
+        found.setdefault(path, LogSource(path, vehicle))
+
+    for spec in specs:
+        path = Path(spec)
+        if path.is_dir():
+            logs = sorted(p for p in path.rglob("*") if p.is_file() and is_log_name(p))
+            if not logs:
+                raise ConfigError(spec, "logs", "directory holds no log (.log, .asc, .blf ...)")
+            for log_path in logs:
+                add(log_path, _vehicle_under(path, log_path))
+        elif path.is_file():
+            add(path)
+        else:
+            matches = sorted(Path(m) for m in glob.glob(spec, recursive=True))
+            files = [m for m in matches if m.is_file()]
+            if not files:
+                raise ConfigError(spec, "logs", "no such file, directory or matching glob")
+            for match in files:
+                add(match)
+    return sorted(found.values(), key=lambda s: str(s.path))
