@@ -18,7 +18,7 @@ all: test
 $(STAMP): pyproject.toml setup.py
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip 'setuptools>=77'
-	ROADEST_CAN_COMPILE=0 $(PY) -m pip install --quiet -e '.[sim,test,bench]'
+	ROADEST_CAN_COMPILE=0 $(PY) -m pip install --quiet -e '.[sim,test,bench,fleet]'
 	touch $@
 
 # The hot path compiled with mypyc, in place (roadest_can/buildinfo.py lists the modules). Redone

@@ -19,7 +19,7 @@ import re
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import IO, Any
+from typing import Any, TextIO
 
 import can
 
@@ -121,7 +121,7 @@ def detect(path: str | Path) -> LogFormat:
     return LogFormat(kind, gzipped)
 
 
-def open_text(path: str | Path, fmt: LogFormat) -> IO[str]:
+def open_text(path: str | Path, fmt: LogFormat) -> TextIO:
     """A text stream of a text log (decompressed), ASCII with undecodable bytes replaced."""
     if fmt.gzipped:
         return gzip.open(path, "rt", encoding="ascii", errors="replace")

@@ -48,7 +48,7 @@ def open_client(spec: ClusterSpec) -> Iterator[Client]:
             yield client
         return
     if spec.workers < 1:
-        raise ConfigError("--workers", spec.workers, "must be at least 1")
+        raise ConfigError("--workers", str(spec.workers), "must be at least 1")
     with (
         LocalCluster(
             n_workers=spec.workers, threads_per_worker=1, processes=True,

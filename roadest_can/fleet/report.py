@@ -62,7 +62,7 @@ def table(outcomes: Sequence[LogOutcome]) -> pd.DataFrame:
     return frame
 
 
-def _atomic(path: Path, write: Callable[[Path], None]) -> None:
+def _atomic(path: Path, write: Callable[[Path], object]) -> None:
     temp = path.with_name(f".{path.name}.tmp-{os.getpid()}-{uuid.uuid4().hex[:8]}")
     try:
         write(temp)

@@ -17,6 +17,7 @@ catches every exception of the replay.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import datetime
 import hashlib
 import json
@@ -25,6 +26,7 @@ import math
 import os
 import time
 import uuid
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -33,7 +35,13 @@ from roadest_can import __version__
 from roadest_can.canlog import iter_log
 from roadest_can.fleet.digest import file_digest
 from roadest_can.fleet.sources import LogSource
-from roadest_can.fleet.summary import LogSummary, RoadClass, SummaryConfig, summarise_csv
+from roadest_can.fleet.summary import (
+    LogSummary,
+    LowFrictionEvent,
+    RoadClass,
+    SummaryConfig,
+    summarise_csv,
+)
 from roadest_can.gateway.config import GatewayConfig
 from roadest_can.logformat import detect
 from roadest_can.protocol.gate import RejectReason
@@ -186,11 +194,7 @@ def _figures(
         "mu_max_min": summary.mu_max_min,
         "low_friction_events": len(summary.events),
         "low_friction_s": sum(e.end_s - e.start_s for e in summary.events),
-        "events_json": json.dumps([
-            {"start_s": e.start_s, "end_s": e.end_s, "road_class": e.road_class.value,
-             "mu_max_min": e.mu_max_min}
-            for e in summary.events
-        ]),  # fmt: skip
+        "events_json": events_json(summary.events),
         "estimates_log": str(rel / ESTIMATES_LOG),
         "estimates_csv": str(rel / ESTIMATES_CSV),
         "replay_wall_s": wall_s,
@@ -202,6 +206,11 @@ def _figures(
     for road in RoadClass:
         figures[f"s_road_{road.value}"] = summary.seconds_by_road_class.get(road.value, 0.0)
     return figures
+
+
+def events_json(events: Sequence[LowFrictionEvent]) -> str:
+    """The events of a log as the table's ``events_json`` text."""
+    return json.dumps([dataclasses.asdict(e) | {"road_class": e.road_class.value} for e in events])
 
 
 def _current_row(job: LogJob, input_digest: str) -> dict[str, Any] | None:
