@@ -1,4 +1,4 @@
-"""``roadest-can fleet --workers N`` on a LocalCluster: outputs equal replay's, the table, reruns."""
+"""`roadest-can fleet --workers N` on a LocalCluster: outputs equal replay's; table; reruns."""
 
 from __future__ import annotations
 
@@ -41,7 +41,10 @@ def test_every_log_output_is_byte_identical_to_replay(runs, fleet_dir, reference
 def test_table_has_a_row_per_log_with_its_figures(runs, fleet_dir):
     table = pd.read_parquet(runs[2] / "fleet.parquet")
     assert list(table.columns) == list(COLUMNS)
-    rows = {str(Path(s).relative_to(fleet_dir)): r for s, r in zip(table.source, table.to_dict("records"), strict=True)}  # noqa: E501
+    rows = {
+        str(Path(s).relative_to(fleet_dir)): r
+        for s, r in zip(table.source, table.to_dict("records"), strict=True)
+    }  # noqa: E501
     assert sorted(rows) == sorted(ALL)
     for name in GOOD:
         row = rows[name]

@@ -1,0 +1,159 @@
+"""A real cluster: ``dask scheduler`` and two ``dask worker`` processes on 127.0.0.1, a fleet
+with a corrupt log, and the worker replaying the longest log killed (SIGKILL) mid-task: the
+scheduler runs that task again on the other worker, and every output still equals replay's."""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import IO
+
+import pandas as pd
+import pytest
+from conftest import CORRUPT, GOOD_CANDUMP, ROOT, free_port, output_dir, replay_reference
+from distributed import Client
+
+from roadest_can.fleet.task import ESTIMATES_CSV, ESTIMATES_LOG, TEMP_MARK
+
+pytestmark = pytest.mark.slow
+DASK = str(Path(sys.executable).parent / "dask")
+#: s of log of the task whose worker is killed: long enough to be seen running (a few s)
+LONG_LOG_S = 90.0
+
+
+class Cluster:
+    def __init__(self, log_dir: Path) -> None:
+        self.address = f"tcp://127.0.0.1:{free_port()}"
+        self.dashboard_port = free_port()
+        self.log_dir = log_dir
+        self.procs: list[subprocess.Popen[bytes]] = []
+        self._files: list[IO[bytes]] = []
+        self.scheduler = self._spawn(
+            "scheduler", DASK, "scheduler", "--host", "127.0.0.1",
+            "--port", self.address.rsplit(":", 1)[1],
+            "--dashboard-address", f"127.0.0.1:{self.dashboard_port}",
+        )  # fmt: skip
+        self.workers = [
+            self._spawn(
+                f"worker{k}",
+                DASK,
+                "worker",
+                self.address,
+                "--name",
+                f"w{k}",
+                "--host",
+                "127.0.0.1",
+                "--nworkers",
+                "1",
+                "--nthreads",
+                "1",
+                "--no-nanny",
+                "--no-dashboard",
+            )  # fmt: skip
+            for k in range(2)
+        ]
+
+    def _spawn(self, name: str, *cmd: str) -> subprocess.Popen[bytes]:
+        out = (self.log_dir / f"{name}.log").open("wb")
+        self._files.append(out)
+        proc = subprocess.Popen(cmd, cwd=ROOT, stdout=out, stderr=subprocess.STDOUT)
+        self.procs.append(proc)
+        return proc
+
+    def wait_for_workers(self, n: int, timeout_s: float = 60.0) -> None:
+        with Client(self.address, timeout="30s") as client:
+            client.wait_for_workers(n, timeout=timeout_s)
+
+    def close(self) -> None:
+        for proc in reversed(self.procs):
+            if proc.poll() is None:
+                proc.terminate()
+        for proc in self.procs:
+            try:
+                proc.wait(timeout=15)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+        for file in self._files:
+            file.close()
+
+
+@pytest.fixture(scope="module")
+def cluster(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Cluster]:
+    cluster = Cluster(tmp_path_factory.mktemp("cluster"))
+    try:
+        cluster.wait_for_workers(2)
+        yield cluster
+    finally:
+        cluster.close()
+
+
+@pytest.fixture(scope="module")
+def fleet(fleet_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The candump part of the fleet, its corrupt log, and one long log (tiled paper drives)."""
+    sys.path.insert(0, str(ROOT))
+    from benchmarks.loggen import write_log
+
+    root = tmp_path_factory.mktemp("external_fleet")
+    for name in (*GOOD_CANDUMP, CORRUPT):
+        (root / name).parent.mkdir(exist_ok=True)
+        shutil.copy(fleet_dir / name, root / name)
+    (root / "carD").mkdir()
+    write_log(root / "carD/long.log", LONG_LOG_S, channel="can0")
+    return root
+
+
+#: the keys a worker is running (a lambda: pickled by value, the workers cannot import tests)
+_executing = lambda dask_worker: [str(ts.key) for ts in dask_worker.state.executing]  # noqa: E731
+
+
+def test_fleet_on_a_cluster_survives_a_killed_worker(cluster, fleet, references, tmp_path):
+    out = tmp_path / "out"
+    fleet_proc = subprocess.Popen(
+        [sys.executable, "-m", "roadest_can", "fleet", str(fleet), "--out", str(out),
+         "--scheduler", cluster.address],
+        cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    killed = None
+    with Client(cluster.address, timeout="30s") as client:
+        pids = client.run(os.getpid)
+        deadline = time.monotonic() + 120.0
+        while killed is None and time.monotonic() < deadline and fleet_proc.poll() is None:
+            for address, keys in client.run(_executing).items():
+                if any(k.startswith("replay-long.log-") for k in keys):
+                    os.kill(pids[address], signal.SIGKILL)
+                    killed = address
+                    break
+            else:
+                time.sleep(0.02)
+    stdout, stderr = fleet_proc.communicate(timeout=180)
+    assert killed is not None, f"the long log's task was never seen running:\n{stderr}"
+    assert fleet_proc.returncode == 0, stderr
+    dead = [w for w in cluster.workers if w.poll() is not None]
+    assert len(dead) == 1 and dead[0].returncode == -signal.SIGKILL
+    link = f"http://127.0.0.1:{cluster.dashboard_port}/status"
+    assert f"dashboard at {link}" in stderr, stderr
+    assert re.search(r"5 logs: 4 replayed, 0 reused \(outputs current\), 1 failed", stderr)
+
+    table = pd.read_parquet(out / "fleet.parquet").set_index("source")
+    assert table["error"].notna().sum() == 1
+    assert "line 5000" in table.loc[str(fleet / CORRUPT), "error"]
+    long_row = table.loc[str(fleet / "carD/long.log")]
+    assert pd.isna(long_row["error"]) and long_row["duration_s"] > LONG_LOG_S
+    expected = dict(
+        references, **{"carD/long.log": replay_reference(fleet / "carD/long.log", tmp_path / "ref")}
+    )
+    for name in (*GOOD_CANDUMP, "carD/long.log"):
+        log_out, csv_out = expected[name]
+        out_dir = output_dir(out, fleet / name)
+        assert (out_dir / ESTIMATES_LOG).read_bytes() == log_out, name
+        assert (out_dir / ESTIMATES_CSV).read_bytes() == csv_out, name
+    # the killed attempt's temporary files were cleared by the attempt that finished
+    assert not list((out / "logs").rglob(f"*{TEMP_MARK}*"))
