@@ -148,7 +148,7 @@ def iter_messages(path: str | Path, fmt: LogFormat) -> Iterator[can.Message]:
     try:
         reader = reader_class(source)
     except NotImplementedError as exc:  # MF4 without asammdf (python-can's mf4 extra)
-        raise ConfigError(path, "log format", str(exc)) from None
+        raise ConfigError(path, "log format", f"{exc} (pip install 'roadest-can[mf4]')") from None
     except ValueError as exc:
         raise ConfigError(path, "log format", str(exc)) from None
     with reader:

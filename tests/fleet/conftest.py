@@ -3,12 +3,14 @@
 The fleet (``fleet_dir``): vehicle ``carA`` with two virtual-ECU candump logs (one gzipped),
 ``carB`` with a third, a corrupt one (a garbage line in the middle) and a truncated gzip one,
 and ``carC`` with the same short 100 Hz drive in every other format python-can reads (ASC, BLF,
-TRC, MF4, CSV, a gzipped BLF, and a BLF file named ``.log``: its format comes from its content).
+TRC, CSV, MF4 where asammdf is installed, a gzipped BLF, and a BLF file named ``.log``: its format
+comes from its content).
 """
 
 from __future__ import annotations
 
 import gzip
+import importlib.util
 import os
 import shutil
 import socket
@@ -29,8 +31,11 @@ ROOT = Path(__file__).resolve().parents[2]
 #: epoch seconds of the first frame of the fleet's logs (2023-11-14 22:13:20 UTC)
 START_S = 1_700_000_000.0
 GOOD_CANDUMP = ("carA/paper.log", "carA/ice_patch.log.gz", "carB/traction.log")
-FORMATS = ("carC/drive.asc", "carC/drive.blf", "carC/drive.trc", "carC/drive.mf4",
-           "carC/drive.csv", "carC/drive.blf.gz", "carC/blf_named.log")  # fmt: skip
+#: MF4 needs python-can's mf4 extra (asammdf), which make test does not install (pyproject.toml)
+HAVE_MF4 = importlib.util.find_spec("asammdf") is not None
+FORMATS = ("carC/drive.asc", "carC/drive.blf", "carC/drive.trc", "carC/drive.csv",
+           "carC/drive.blf.gz", "carC/blf_named.log")  # fmt: skip
+FORMATS += ("carC/drive.mf4",) if HAVE_MF4 else ()
 GOOD = GOOD_CANDUMP + FORMATS
 CORRUPT = "carB/corrupt.log"
 TRUNCATED = "carB/truncated.log.gz"
@@ -63,7 +68,7 @@ def fleet_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     (root / CORRUPT).write_text("".join(lines))
     _gzip(root / "carA/paper.log", root / TRUNCATED, keep_bytes=60_000)
     drive = _frames("paper", START_S + 1800.0, rate_hz=100.0)
-    for name in ("drive.asc", "drive.blf", "drive.trc", "drive.mf4", "drive.csv"):
+    for name in ("drive.asc", "drive.blf", "drive.trc", "drive.csv") + (("drive.mf4",) * HAVE_MF4):
         with can.Logger(str(root / "carC" / name)) as logger:
             for msg in drive:
                 logger.on_message_received(msg)
