@@ -9,8 +9,7 @@
 * Compiled against interpreted: the same command on the same log, once with the mypyc build and
   once with its own sources run interpreted (:func:`roadest_can.buildinfo.interpreted_copy`):
   the speed-up, and whether the outputs are byte-identical.
-* Several logs at once: :func:`roadest_can.replay.replay_many` on ``cores`` logs with one worker,
-  then with one per core.
+Several logs at once is the fleet's figure (:mod:`benchmarks.fleet_bench`).
 """
 
 from __future__ import annotations
@@ -32,7 +31,7 @@ from benchmarks.pipeline import run_pipeline
 from roadest_can.buildinfo import compiled_modules, interpreted_copy
 from roadest_can.canlog import iter_log
 from roadest_can.gateway.config import GatewayConfig, load_gateway_config
-from roadest_can.replay import replay, replay_many
+from roadest_can.replay import replay
 from roadest_can.resources import config_path, data_root
 
 INPUT_IDS = {0x100, 0x101}
@@ -145,20 +144,4 @@ def run(quick: bool) -> dict[str, Any]:
         "target_met": base_s >= 5.0 * ours_pi,
     }  # fmt: skip
 
-    # -- several logs at once: long enough (6x the slice) that a worker's start-up (imports,
-    # building the core) is small against its replay
-    cores = os.cpu_count() or 1
-    pool_log = OUT_DIR / "pool.log"
-    pool_info = write_log(pool_log, 6 * slice_s)
-    single_s, _ = _timed(replay, pool_log, OUT_DIR / "pool_single.log", pi_config)
-    jobs = [(pool_log, OUT_DIR / f"pool_{k}.log") for k in range(max(cores, 2))]
-    one_s, _ = _timed(replay_many, jobs, pi_config, 1)
-    many_s, reports = _timed(replay_many, jobs, pi_config, len(jobs))
-    same = all((OUT_DIR / "pool_single.log").read_bytes() == dst.read_bytes() for _, dst in jobs)
-    results["worker_pool"] = {
-        "logs": len(jobs), "log_s": pool_info["duration_s"], "cores": cores,
-        "single_replay_s": single_s, "one_worker_s": one_s, "pool_s": many_s,
-        "scaling": ratio(one_s, many_s), "outputs_equal_single_replay": same,
-    }  # fmt: skip
-    pool_log.unlink()
     return results

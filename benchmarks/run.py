@@ -4,7 +4,9 @@
     .venv/bin/python benchmarks/run.py --quick --out /tmp/quick.json      (under a minute)
 
 Sections (``--section``, default all): ``estimator`` (figure 1), ``codec`` (2), ``replay`` (3),
-``live`` (4, in a child process of its own so its CPU, memory and GIL figures are its alone).
+``live`` (4, in a child process of its own so its CPU, memory and GIL figures are its alone),
+``fleet`` (5, the fleet on Dask; needs the [fleet] extra). A run of some sections into an existing
+``--out`` file replaces only their entries (each with the machine facts of its own run).
 Every figure is measured side by side with its baseline in the same run and reported with the
 ratio; fast paths are checked against the reference paths in the same run. docs/performance.md
 explains the figures.
@@ -23,7 +25,7 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from benchmarks import codec, estimator_step, live_bench, replay_bench  # noqa: E402
+from benchmarks import codec, estimator_step, fleet_bench, live_bench, replay_bench  # noqa: E402
 from benchmarks.common import ROOT, machine_info  # noqa: E402
 
 SECTIONS = {
@@ -31,6 +33,7 @@ SECTIONS = {
     "codec": codec.run,
     "replay": replay_bench.run,
     "live": live_bench.run,
+    "fleet": fleet_bench.run,
 }
 
 
@@ -77,6 +80,12 @@ def main(argv: list[str] | None = None) -> int:
         print(json.dumps(SECTIONS[sections[0]](args.quick)))
         return 0
     results = run(sections, args.quick)
+    if args.section and args.out and args.out.exists():  # some sections: update their entries
+        previous = json.loads(args.out.read_text())
+        for figures in results["sections"].values():
+            figures["machine"] = results["machine"]
+        previous["sections"].update(results["sections"])
+        results = previous
     text = json.dumps(results, indent=2, sort_keys=False)
     if args.out:
         args.out.parent.mkdir(parents=True, exist_ok=True)

@@ -2,7 +2,7 @@
 
 A compiled class has no ``__dict__``: pickle restores it attribute by attribute through
 ``__setattr__``, which a frozen dataclass refuses. The classes that cross process boundaries
-(``replay_many``, the K_I tuner and the paper's worker pools) rebuild themselves through their
+(the K_I tuner and the paper's worker pools) rebuild themselves through their
 constructor instead: ``def __reduce__(self): return reduce_dataclass(self)``.
 """
 

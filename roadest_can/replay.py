@@ -14,8 +14,7 @@ import logging
 import math
 import sys
 import time
-from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TextIO
@@ -142,21 +141,6 @@ def replay(
         ignored=gate.ignored,
         final=core.last,
     )
-
-
-def replay_many(
-    jobs: Sequence[tuple[str | Path, str | Path]], config: GatewayConfig, workers: int | None = None
-) -> list[ReplayReport]:
-    """Replay several logs ``(in, out)`` at once, one process each (at most ``workers``).
-
-    Every log gets its own gateway core, so each output equals that of :func:`replay` alone;
-    the reports come back in the order of ``jobs``.
-    """
-    if workers == 1 or len(jobs) <= 1:
-        return [replay(src, dst, config) for src, dst in jobs]
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        futures = [pool.submit(replay, src, dst, config) for src, dst in jobs]
-        return [f.result() for f in futures]
 
 
 def _csv_row(est: Estimate) -> list[str]:

@@ -44,7 +44,9 @@ def test_quick_benchmark_runs_and_checks_agree(tmp_path: Path) -> None:
     assert sections["codec"]["agreement"] == {"decode_mismatches": 0, "encode_mismatches": 0}
     replay = sections["replay"]
     assert replay["long_log"]["frames"] > replay["side_by_side"]["frames"] > 0
-    assert replay["worker_pool"]["outputs_equal_single_replay"]
+    fleet = sections["fleet"]
+    assert fleet["outputs_equal_bare_replay"]
+    assert fleet["workers_2"]["log_hours_per_wall_minute"] > 0
     assert replay["compiled_vs_interpreted"]["outputs_identical"]
     assert replay["compiled_vs_interpreted"]["compiled_modules"] == (
         0 if os.environ.get("ROADEST_CAN_COMPILE") == "0" else len(COMPILED_MODULES)
