@@ -23,7 +23,6 @@ import os
 import resource
 import shutil
 import time
-from pathlib import Path
 from typing import Any
 
 from benchmarks.common import OUT_DIR, ratio
