@@ -5,16 +5,17 @@ On ``logs`` generated logs of ``log_s`` each (:mod:`benchmarks.loggen`, 8 of 10 
 
 * ``bare_loop``: :func:`roadest_can.replay.replay` called once per log in this process (the
   estimates log and CSV, as the fleet writes them): the work itself.
-* ``task_loop``: :func:`roadest_can.fleet.task.run_job` once per log in this process: the fleet's
-  own work per log besides replay (input digest, summary of the CSV, atomic renames).
 * ``workers_1``/``workers_2``: the logs on a ``LocalCluster`` of 1 and of 2 worker processes (one
   thread each), timed from the first submit to the last result (the cluster's start-up is
-  reported apart): hours of log per wall-clock minute, and the peak RSS of each worker process.
+  reported apart): hours of log per wall-clock minute, the peak RSS of each worker process, and
+  the fleet task's own work per log besides replay (digests, CSV summary, renames).
 
-Dask's overhead per log is ``(workers_1 - task_loop) / logs``, and against the bare loop
-``(workers_1 - bare_loop) / logs``, each also as a fraction of one log's bare replay time.
-The scaling ratio is ``workers_1 / workers_2`` (target >= 1.8 on 2 cores; the machine is shared,
-so its load average is recorded with the figures).
+Dask's overhead per log is the 1-worker run's wall time outside its tasks (Dask's task stream
+gives each task's compute time on the worker) divided by the logs, against one log's replay time
+in the same run: both come from one run, so the machine's load moves them together. Against the
+bare loop (``(workers_1 - bare_loop) / logs``) the runs are minutes apart, and on a shared machine
+that difference is mostly the load's. The scaling ratio is ``workers_1 / workers_2`` (target >=
+1.8 on 2 cores); the load average is recorded with the figures.
 """
 
 from __future__ import annotations
@@ -25,12 +26,14 @@ import shutil
 import time
 from typing import Any
 
+from distributed import get_task_stream
+
 from benchmarks.common import OUT_DIR, ratio
 from benchmarks.loggen import write_log
 from roadest_can.fleet.digest import config_digest
 from roadest_can.fleet.engine import ClusterSpec, open_client, run_jobs
 from roadest_can.fleet.sources import find_logs
-from roadest_can.fleet.task import LogJob, run_job
+from roadest_can.fleet.task import LogJob
 from roadest_can.gateway.config import load_gateway_config
 from roadest_can.replay import replay
 
@@ -44,18 +47,27 @@ def _fleet(jobs: list[LogJob], workers: int) -> dict[str, Any]:
     with open_client(ClusterSpec(workers=workers, dashboard_address="127.0.0.1:0")) as client:
         client.wait_for_workers(workers)
         ready = time.perf_counter()
-        outcomes = run_jobs(client, jobs)
+        with get_task_stream(client) as stream:
+            outcomes = run_jobs(client, jobs)
         wall_s = time.perf_counter() - ready
         rss = client.run(_peak_rss_mb)
     failed = [o.row["error"] for o in outcomes if o.row["error"]]
     if failed:
         raise RuntimeError(f"fleet benchmark: a log failed: {failed[0]}")
     log_s = sum(float(o.row["duration_s"]) for o in outcomes)
+    compute_s = [
+        sum(s["stop"] - s["start"] for s in task["startstops"] if s["action"] == "compute")
+        for task in stream.data
+    ]
+    replay_s = [float(o.row["replay_wall_s"]) for o in outcomes]
     return {
         "workers": workers,
         "cluster_start_s": ready - started,
         "wall_s": wall_s,
         "log_hours_per_wall_minute": (log_s / 3600.0) / (wall_s / 60.0),
+        "task_compute_s": sum(compute_s),  # inside the tasks, as the workers timed them
+        "replay_s": sum(replay_s),  # of which replay() itself
+        "tasks": len(compute_s),
         "peak_rss_mb_per_worker": sorted(rss.values()),
     }
 
@@ -87,18 +99,14 @@ def run(quick: bool) -> dict[str, Any]:
         replay(source.path, f"{stem}.log", config, csv_path=f"{stem}.csv")
     bare_s = time.perf_counter() - started
 
-    task_jobs = jobs("task_loop")
-    started = time.perf_counter()
-    for job in task_jobs:
-        run_job(job)
-    task_s = time.perf_counter() - started
-
     one = _fleet(jobs("workers_1"), 1)
     two = _fleet(jobs("workers_2"), 2)
     reference = (bare_out / "log00.csv").read_bytes()
     csvs = list((root / "workers_2" / "logs").rglob("estimates.csv"))
     same = len(csvs) == logs and all(p.read_bytes() == reference for p in csvs)
     per_log_bare_s = bare_s / logs
+    per_log_replay_s = one["replay_s"] / logs
+    dask_s = (one["wall_s"] - one["task_compute_s"]) / logs
     results: dict[str, Any] = {
         "logs": logs,
         "log_s": info["duration_s"],
@@ -106,18 +114,22 @@ def run(quick: bool) -> dict[str, Any]:
         "cores": os.cpu_count(),
         "bare_loop_s": bare_s,
         "bare_log_hours_per_wall_minute": (logs * info["duration_s"] / 3600.0) / (bare_s / 60.0),
-        "task_loop_s": task_s,
         "workers_1": one,
         "workers_2": two,
         "scaling_2_vs_1": ratio(one["wall_s"], two["wall_s"]),
-        "dask_overhead_per_log_s": (one["wall_s"] - task_s) / logs,
-        "dask_overhead_fraction_of_log_replay": (one["wall_s"] - task_s) / logs / per_log_bare_s,
-        "overhead_vs_bare_per_log_s": (one["wall_s"] - bare_s) / logs,
-        "overhead_vs_bare_fraction": (one["wall_s"] - bare_s) / logs / per_log_bare_s,
+        # Dask's own time per log: the 1-worker run's wall time outside its tasks (scheduling,
+        # transfers, results), against one task's replay, both from the same run
+        "dask_overhead_per_log_s": dask_s,
+        "dask_overhead_fraction_of_log_replay": dask_s / per_log_replay_s,
+        # the fleet task's own work per log besides replay (digests, CSV summary, renames)
+        "task_overhead_per_log_s": (one["task_compute_s"] - one["replay_s"]) / logs,
+        # separate sequential runs: these move with the machine's load between them
+        "vs_bare_loop_per_log_s": (one["wall_s"] - bare_s) / logs,
+        "vs_bare_loop_fraction": (one["wall_s"] - bare_s) / logs / per_log_bare_s,
         "outputs_equal_bare_replay": same,
         "targets": "scaling >= 1.8 with 2 workers; Dask overhead < 5 % of a 10-min log's replay",
         "scaling_target_met": ratio(one["wall_s"], two["wall_s"]) >= 1.8,
-        "overhead_target_met": (one["wall_s"] - task_s) / logs / per_log_bare_s < 0.05,
+        "overhead_target_met": dask_s / per_log_replay_s < 0.05,
         "load_average_end": list(os.getloadavg()),
     }
     shutil.rmtree(root, ignore_errors=True)  # 8 x 40 MB of logs and as much of outputs

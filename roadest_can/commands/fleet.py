@@ -69,8 +69,8 @@ def run(args: argparse.Namespace) -> int:
     if args.verbose < 2:  # the scheduler of a local cluster logs every worker's coming and going
         logging.getLogger("distributed").setLevel(logging.WARNING)
     config = config_from_args(args)
-    sources = find_logs(args.logs)
     out_dir: Path = args.out.resolve()
+    sources = find_logs(args.logs, exclude=out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     digest = config_digest(config)
     jobs = [LogJob(source, out_dir, config, digest) for source in sources]

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import glob
-from collections.abc import Iterable
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -32,8 +32,9 @@ def _vehicle_under(root: Path, path: Path) -> str:
     return parts[0] if len(parts) > 1 else ""
 
 
-def find_logs(specs: Iterable[str]) -> list[LogSource]:
-    """Every log named by ``specs``, each once, sorted by path.
+def find_logs(specs: Sequence[str], exclude: Path | None = None) -> list[LogSource]:
+    """Every log named by ``specs``, each once, sorted by path; none under ``exclude`` (the
+    fleet's output directory, whose estimates logs and CSVs a directory scan would find).
 
     A file is taken whatever its name (its format comes from its content); a directory is
     searched recursively for files with a log suffix (``.log``, ``.asc``, ``.blf``, ``.trc``,
@@ -42,10 +43,12 @@ def find_logs(specs: Iterable[str]) -> list[LogSource]:
     :class:`ConfigError` (a typo must not shrink the fleet silently).
     """
     found: dict[Path, LogSource] = {}
+    skip = exclude.resolve() if exclude is not None else None
 
     def add(path: Path, vehicle: str = "") -> None:
         path = path.resolve()
-        found.setdefault(path, LogSource(path, vehicle))
+        if skip is None or not path.is_relative_to(skip):
+            found.setdefault(path, LogSource(path, vehicle))
 
     for spec in specs:
         path = Path(spec)
@@ -64,4 +67,6 @@ def find_logs(specs: Iterable[str]) -> list[LogSource]:
                 raise ConfigError(spec, "logs", "no such file, directory or matching glob")
             for match in files:
                 add(match)
+    if not found:
+        raise ConfigError(", ".join(specs), "logs", "every log named is under --out")
     return sorted(found.values(), key=lambda s: str(s.path))

@@ -94,15 +94,38 @@ def references(fleet_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> dic
     return {name: replay_reference(fleet_dir / name, scratch / name) for name in GOOD}
 
 
-def run_fleet(*args: str, timeout_s: float = 180.0) -> subprocess.CompletedProcess[str]:
-    """``roadest-can fleet ARGS`` in a child process (no terminal: no progress bar)."""
-    env = dict(os.environ, PYTHONUNBUFFERED="1")
-    done = subprocess.run(
-        [sys.executable, "-m", "roadest_can", "fleet", *args], cwd=ROOT, env=env,
-        capture_output=True, text=True, timeout=timeout_s, check=False,
-    )  # fmt: skip
-    assert done.returncode == 0, done.stderr
-    return done
+def run_fleet(
+    *args: str, tty: bool = False, timeout_s: float = 180.0
+) -> subprocess.CompletedProcess[str]:
+    """``roadest-can fleet ARGS`` in a child process; ``tty``: its stderr is a terminal (a
+    pseudo-terminal read here), else a pipe."""
+    cmd = [sys.executable, "-m", "roadest_can", "fleet", *args]
+    env = dict(os.environ, PYTHONUNBUFFERED="1", COLUMNS="120")
+    if not tty:
+        done = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True,
+                              timeout=timeout_s, check=False)  # fmt: skip
+        assert done.returncode == 0, done.stderr
+        return done
+    master, slave = os.openpty()
+    proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=slave)
+    os.close(slave)
+    chunks = []
+    while True:
+        try:
+            chunk = os.read(master, 65536)
+        except OSError:  # EIO: the child closed its end
+            break
+        if not chunk:
+            break
+        chunks.append(chunk)
+    os.close(master)
+    stdout = proc.stdout.read().decode() if proc.stdout else ""
+    if proc.stdout:
+        proc.stdout.close()
+    proc.wait(timeout=timeout_s)
+    stderr = b"".join(chunks).decode(errors="replace")
+    assert proc.returncode == 0, stderr
+    return subprocess.CompletedProcess(cmd, proc.returncode, stdout, stderr)
 
 
 def free_port() -> int:

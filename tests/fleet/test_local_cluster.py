@@ -23,9 +23,12 @@ def runs(fleet_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> dict[int,
     for workers in (1, 2):
         out = tmp_path_factory.mktemp(f"out{workers}")
         done = run_fleet(str(fleet_dir), "--out", str(out), "--workers", str(workers),
-                         "--dashboard", "127.0.0.1:0")  # fmt: skip
+                         "--dashboard", "127.0.0.1:0", tty=workers == 1)  # fmt: skip
         assert f"{len(ALL)} logs: {len(GOOD)} replayed, 0 reused" in done.stderr, done.stderr
         assert re.search(r"dashboard at http://127\.0\.0\.1:\d+/status", done.stderr)
+        bar = re.search(rf"{len(ALL)}/{len(ALL)} \[.*\d+\.\d+ h of log, 2 failed, 0 reused",
+                        done.stderr)  # fmt: skip
+        assert (bar is not None) == (workers == 1), done.stderr  # on a terminal only
         outs[workers] = out
     return outs
 

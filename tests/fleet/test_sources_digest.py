@@ -31,6 +31,16 @@ def test_directories_files_and_globs(tmp_path):
     assert [s.path for s in found] == sorted(s.path for s in found)
 
 
+def test_the_output_directory_is_not_scanned(tmp_path):
+    for name in ("v1/a.log", "out/logs/a.log-0123456789/estimates.log", "out/fleet.csv"):
+        (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / name).write_text("x")
+    found = find_logs([str(tmp_path), str(tmp_path / "out/fleet.csv")], exclude=tmp_path / "out")
+    assert [s.path for s in found] == [tmp_path / "v1/a.log"]
+    with pytest.raises(ConfigError, match="every log named is under --out"):
+        find_logs([str(tmp_path / "out")], exclude=tmp_path / "out")
+
+
 def test_an_argument_that_names_nothing_is_an_error(tmp_path):
     with pytest.raises(ConfigError, match="no such file, directory or matching glob"):
         find_logs([str(tmp_path / "missing*.log")])
