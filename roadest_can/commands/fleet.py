@@ -66,8 +66,9 @@ def run(args: argparse.Namespace) -> int:
     from roadest_can.fleet.sources import find_logs
     from roadest_can.fleet.task import LogJob
 
-    if args.verbose < 2:  # the scheduler of a local cluster logs every worker's coming and going
-        logging.getLogger("distributed").setLevel(logging.WARNING)
+    if args.verbose < 2:  # a local cluster's scheduler logs every worker's coming and going
+        for name in ("distributed", "numexpr"):
+            logging.getLogger(name).setLevel(logging.WARNING)
     config = config_from_args(args)
     out_dir: Path = args.out.resolve()
     sources = find_logs(args.logs, exclude=out_dir)

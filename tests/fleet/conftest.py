@@ -9,13 +9,16 @@ comes from its content).
 
 from __future__ import annotations
 
+import fcntl
 import gzip
 import importlib.util
 import os
 import shutil
 import socket
+import struct
 import subprocess
 import sys
+import termios
 from pathlib import Path
 
 import can
@@ -107,6 +110,7 @@ def run_fleet(
         assert done.returncode == 0, done.stderr
         return done
     master, slave = os.openpty()
+    fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 120, 0, 0))  # 24 x 120
     proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=slave)
     os.close(slave)
     chunks = []
