@@ -59,19 +59,20 @@ def _require_extra() -> None:
 
 def run(args: argparse.Namespace) -> int:
     _require_extra()
-    from roadest_can.fleet.digest import config_digest
-    from roadest_can.fleet.engine import ClusterSpec, dashboard_link, open_client, run_jobs
-    from roadest_can.fleet.progress import FleetProgress
-    from roadest_can.fleet.report import FleetRun, write_outputs
-    from roadest_can.fleet.sources import find_logs
-    from roadest_can.fleet.task import LogJob
-
     if args.verbose < 2:  # a local cluster's scheduler logs every worker's coming and going
         for name in ("distributed", "numexpr"):
             logging.getLogger(name).setLevel(logging.WARNING)
+    from roadest_can.fleet.digest import config_digest
+    from roadest_can.fleet.sources import find_logs
+    from roadest_can.fleet.task import LogJob
+
     config = config_from_args(args)
     out_dir: Path = args.out.resolve()
-    sources = find_logs(args.logs, exclude=out_dir)
+    sources = find_logs(args.logs, exclude=out_dir)  # bad arguments fail before Dask starts
+    from roadest_can.fleet.engine import ClusterSpec, dashboard_link, open_client, run_jobs
+    from roadest_can.fleet.progress import FleetProgress
+    from roadest_can.fleet.report import FleetRun, write_outputs
+
     out_dir.mkdir(parents=True, exist_ok=True)
     digest = config_digest(config)
     jobs = [LogJob(source, out_dir, config, digest) for source in sources]
