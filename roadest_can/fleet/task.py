@@ -166,7 +166,7 @@ def _replay(job: LogJob, row: dict[str, Any]) -> dict[str, Any]:
 def _figures(
     job: LogJob, report: ReplayReport, summary: LogSummary, wall_s: float
 ) -> dict[str, Any]:
-    first = next(iter(iter_log(job.source.path)), None)
+    first = next(iter_log(job.source.path), None)  # the reader, dropped here, closes its file
     channel = first.channel if first is not None and isinstance(first.channel, str) else ""
     start_s = first.timestamp if first is not None else math.nan
     start_utc = (
