@@ -7,8 +7,9 @@ On ``logs`` generated logs of ``log_s`` each (:mod:`benchmarks.loggen`, 8 of 10 
   estimates log and CSV, as the fleet writes them): the work itself.
 * ``workers_1``/``workers_2``: the logs on a ``LocalCluster`` of 1 and of 2 worker processes (one
   thread each), timed from the first submit to the last result (the cluster's start-up is
-  reported apart): hours of log per wall-clock minute, the peak RSS of each worker process, and
-  the fleet task's own work per log besides replay (digests, CSV summary, renames).
+  reported apart), the two interleaved, twice each, the faster run of each reported: hours of
+  log per wall-clock minute, the peak RSS of each worker process, and the fleet task's own work
+  per log besides replay (digests, CSV summary, renames).
 
 Dask's overhead per log is the 1-worker run's wall time outside its tasks (Dask's task stream
 gives each task's compute time on the worker) divided by the logs, against one log's replay time
@@ -73,7 +74,7 @@ def _fleet(jobs: list[LogJob], workers: int) -> dict[str, Any]:
 
 
 def run(quick: bool) -> dict[str, Any]:
-    logs, log_s = (2, 12.0) if quick else (8, 600.0)
+    logs, log_s, repeat = (2, 12.0, 1) if quick else (8, 600.0, 2)
     root = OUT_DIR / "fleet"
     shutil.rmtree(root, ignore_errors=True)
     (root / "logs").mkdir(parents=True)
@@ -99,8 +100,13 @@ def run(quick: bool) -> dict[str, Any]:
         replay(source.path, f"{stem}.log", config, csv_path=f"{stem}.csv")
     bare_s = time.perf_counter() - started
 
-    one = _fleet(jobs("workers_1"), 1)
-    two = _fleet(jobs("workers_2"), 2)
+    # 1 and 2 workers interleaved, ``repeat`` times each: the least disturbed run of each counts
+    # (a shared machine's load comes and goes over minutes)
+    runs: dict[int, list[dict[str, Any]]] = {1: [], 2: []}
+    for _ in range(repeat):
+        for workers in (1, 2):
+            runs[workers].append(_fleet(jobs(f"workers_{workers}"), workers))
+    one, two = (min(runs[n], key=lambda r: r["wall_s"]) for n in (1, 2))
     reference = (bare_out / "log00.csv").read_bytes()
     csvs = list((root / "workers_2" / "logs").rglob("estimates.csv"))
     same = len(csvs) == logs and all(p.read_bytes() == reference for p in csvs)
@@ -116,6 +122,8 @@ def run(quick: bool) -> dict[str, Any]:
         "bare_log_hours_per_wall_minute": (logs * info["duration_s"] / 3600.0) / (bare_s / 60.0),
         "workers_1": one,
         "workers_2": two,
+        "repeat": repeat,
+        "wall_s_of_every_run": {f"workers_{n}": [r["wall_s"] for r in runs[n]] for n in (1, 2)},
         "scaling_2_vs_1": ratio(one["wall_s"], two["wall_s"]),
         # Dask's own time per log: the 1-worker run's wall time outside its tasks (scheduling,
         # transfers, results), against one task's replay, both from the same run
