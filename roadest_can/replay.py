@@ -9,6 +9,7 @@ function of the input only, so the same log always gives byte-identical output.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import logging
 import math
@@ -93,7 +94,8 @@ def replay(
         writer_csv.writerow(CSV_FIELDS + extra_fields)
     last_written: Estimate | None = None
     channel = config.bus.channel
-    with CandumpWriter(out_path, channel) as out:
+    # the CSV closes with the output when a bad log ends the replay early too
+    with CandumpWriter(out_path, channel) as out, csv_file or contextlib.nullcontext():
 
         def run_tick(t_s: float) -> None:
             nonlocal last_written
@@ -127,8 +129,6 @@ def replay(
         if t_first is not None:
             run_tick(t0 + k * period)
         frames_out = out.count
-    if csv_file is not None:
-        csv_file.close()
     wall = time.perf_counter() - started
     gate = core.gate
     return ReplayReport(

@@ -26,10 +26,10 @@ import math
 import os
 import time
 import uuid
-from collections.abc import Sequence
+from collections.abc import Generator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 from roadest_can import __version__
 from roadest_can.canlog import iter_log
@@ -42,6 +42,7 @@ from roadest_can.fleet.summary import (
     SummaryConfig,
     summarise_csv,
 )
+from roadest_can.frame import Frame
 from roadest_can.gateway.config import GatewayConfig
 from roadest_can.logformat import detect
 from roadest_can.protocol.gate import RejectReason
@@ -166,7 +167,11 @@ def _replay(job: LogJob, row: dict[str, Any]) -> dict[str, Any]:
 def _figures(
     job: LogJob, report: ReplayReport, summary: LogSummary, wall_s: float
 ) -> dict[str, Any]:
-    first = next(iter_log(job.source.path), None)  # the reader, dropped here, closes its file
+    frames = cast("Generator[Frame, None, None]", iter_log(job.source.path))
+    try:
+        first = next(frames, None)
+    finally:
+        frames.close()  # a dropped generator compiled by mypyc would leave its file open
     channel = first.channel if first is not None and isinstance(first.channel, str) else ""
     start_s = first.timestamp if first is not None else math.nan
     start_utc = (
