@@ -6,7 +6,7 @@ import subprocess
 import sys
 
 import pytest
-from conftest import ROOT
+from fleet_helpers import ROOT
 
 
 @pytest.mark.parametrize(

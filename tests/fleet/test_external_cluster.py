@@ -17,8 +17,8 @@ from typing import IO
 
 import pandas as pd
 import pytest
-from conftest import CORRUPT, GOOD_CANDUMP, ROOT, free_port, output_dir, replay_reference
 from distributed import Client
+from fleet_helpers import CORRUPT, GOOD_CANDUMP, ROOT, free_port, output_dir, replay_reference
 
 from roadest_can.fleet.task import ESTIMATES_CSV, ESTIMATES_LOG, TEMP_MARK
 

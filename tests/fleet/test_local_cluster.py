@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
-from conftest import CORRUPT, CORRUPT_LINE, GOOD, START_S, TRUNCATED, output_dir, run_fleet
+from fleet_helpers import CORRUPT, CORRUPT_LINE, GOOD, START_S, TRUNCATED, output_dir, run_fleet
 
 from roadest_can.fleet.task import COLUMNS, ESTIMATES_CSV, ESTIMATES_LOG, RESULT_JSON
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import gzip
 
 import pytest
-from conftest import FORMATS, HAVE_MF4
+from fleet_helpers import FORMATS, HAVE_MF4
 
 from roadest_can.canlog import iter_log
 from roadest_can.errors import ConfigError

@@ -5,7 +5,7 @@ from __future__ import annotations
 import subprocess
 import sys
 
-from conftest import ROOT
+from fleet_helpers import ROOT
 
 HEAVY = ("dask", "distributed", "pandas", "pyarrow", "tqdm", "bokeh", "asammdf")
 
