@@ -73,6 +73,9 @@ def run(args: argparse.Namespace) -> int:
     from roadest_can.fleet.progress import FleetProgress
     from roadest_can.fleet.report import FleetRun, write_outputs
 
+    if args.verbose < 2:  # distributed sets its own logger's level when it is imported
+        logging.getLogger("distributed").setLevel(logging.WARNING)
+
     out_dir.mkdir(parents=True, exist_ok=True)
     digest = config_digest(config)
     jobs = [LogJob(source, out_dir, config, digest) for source in sources]

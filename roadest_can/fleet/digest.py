@@ -3,11 +3,13 @@
 The config digest covers what a replay's output depends on besides the log: the gateway config
 as loaded (minus where it was loaded from and the daemon-only state section), every file it names
 (vehicle parameters, signal map, and the DBC a signal map names in turn), the default vehicle
-parameters and K_I table when the config uses them, and the software version.
+parameters, the vehicle profile named by ``--vehicle`` and the K_I table when the config uses
+them, and the software version.
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import hashlib
 import json
@@ -17,8 +19,10 @@ from typing import Any
 import yaml
 
 from roadest_can import __version__
+from roadest_can.errors import RoadestError
 from roadest_can.gateway.config import GatewayConfig
 from roadest_can.resources import config_path
+from roadest_can.vehicle.profile import vehicle_profile_path
 
 CHUNK_BYTES = 1 << 20
 
@@ -67,6 +71,9 @@ def config_digest(config: GatewayConfig) -> str:
     files: set[Path] = set()
     _named_files(mapping, base, files)
     defaults = [config_path(str(config.estimator.get("ki_table", "ki_table.yaml")))]
+    if config.vehicle is not None and not config.vehicle.endswith((".yaml", ".yml")):
+        with contextlib.suppress(RoadestError, OSError):  # a profile by name (--vehicle)
+            defaults.append(vehicle_profile_path(config.vehicle))
     if config.vehicle is None:
         defaults.append(config_path("vehicle.yaml"))
     files.update(p.resolve() for p in defaults if p.is_file())

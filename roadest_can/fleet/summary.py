@@ -5,9 +5,9 @@ one (the last, one period). Only rows whose status is ``OK`` are trusted: the ro
 other row is ``unknown``, and theta quantiles, the lowest mu_max and low-friction events are taken
 over OK rows only, so a converging or stale estimate never makes a road look slippery.
 
-The road class of a row is the CSV's ``road_class`` column when it has one (the gateway's own
-classification: a name such as ``wet`` or the bus code 0-3); otherwise it is derived from the
-row's ``mu_max`` with :class:`RoadClassThresholds`.
+The road class of a row is the CSV's ``road_class`` column when it has one (the vehicle core's
+own classification: a name such as ``WET``, or the bus code 0-3; empty = unknown); otherwise it
+is derived from the row's ``mu_max`` with :class:`RoadClassThresholds`.
 """
 
 from __future__ import annotations
@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from roadest_can.protocol.status import Status
+from roadest_can.vehicle.road_class import MU_DRY_MIN, MU_SNOW_MIN, MU_WET_MIN
 
 
 class RoadClass(enum.Enum):
@@ -41,16 +42,13 @@ _BY_CODE = (RoadClass.DRY, RoadClass.WET, RoadClass.SNOW, RoadClass.ICE)
 
 @dataclass(frozen=True)
 class RoadClassThresholds:
-    """Lower bounds of mu_max per class: ``dry >= 0.8 > wet >= 0.5 > snow >= 0.25 > ice``.
+    """Lower bounds of mu_max per class: ``dry >= 0.8 > wet >= 0.5 > snow >= 0.25 > ice``, by
+    default the vehicle road class's own (:mod:`roadest_can.vehicle.road_class`, which gives
+    their source: typical peak friction of each surface)."""
 
-    Typical peak friction coefficients (Rajamani, *Vehicle Dynamics and Control*, ch. 13): dry
-    asphalt 0.9-1.2, wet asphalt 0.5-0.8, packed snow 0.2-0.4, ice 0.05-0.2; the bounds sit
-    between those bands.
-    """
-
-    dry_min: float = 0.8
-    wet_min: float = 0.5
-    snow_min: float = 0.25
+    dry_min: float = MU_DRY_MIN
+    wet_min: float = MU_WET_MIN
+    snow_min: float = MU_SNOW_MIN
 
     def classify(self, mu_max: float) -> RoadClass:
         if not math.isfinite(mu_max):

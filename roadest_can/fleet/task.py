@@ -33,6 +33,7 @@ from typing import Any, cast
 
 from roadest_can import __version__
 from roadest_can.canlog import iter_log
+from roadest_can.errors import RoadestError
 from roadest_can.fleet.digest import file_digest
 from roadest_can.fleet.sources import LogSource
 from roadest_can.fleet.summary import (
@@ -44,8 +45,10 @@ from roadest_can.fleet.summary import (
 )
 from roadest_can.frame import Frame
 from roadest_can.gateway.config import GatewayConfig
+from roadest_can.gateway.inputs import resolve_signal_map
 from roadest_can.logformat import detect
 from roadest_can.protocol.gate import RejectReason
+from roadest_can.protocol.signal_map import VehicleSignalMap
 from roadest_can.protocol.status import Status
 from roadest_can.replay import ReplayReport, replay
 
@@ -106,12 +109,24 @@ def output_name(path: Path) -> str:
     return f"{path.name}-{tag}"
 
 
+def estimator_name(config: GatewayConfig) -> str | None:
+    """The estimator a replay with ``config`` runs: ``vehicle`` for a vehicle signal map (the
+    vehicle core's), else ``estimator.kind``."""
+    try:
+        if isinstance(resolve_signal_map(config.inputs, config.source), VehicleSignalMap):
+            return "vehicle"
+    except RoadestError:
+        pass  # the replay reports it
+    kind = config.estimator.get("kind")
+    return None if kind is None else str(kind)
+
+
 def base_row(job: LogJob, error: str | None = None) -> dict[str, Any]:
     """A row with the job's identity only (and ``error``): every column present."""
     row: dict[str, Any] = dict.fromkeys(COLUMNS)
     row.update(
         source=str(job.source.path), vehicle=job.source.vehicle or None,
-        config_digest=job.config_digest, estimator=job.config.estimator.get("kind"),
+        config_digest=job.config_digest, estimator=estimator_name(job.config),
         software_version=__version__, error=error,
     )  # fmt: skip
     return row

@@ -27,4 +27,5 @@ def test_the_command_line_lists_fleet_without_importing_it():
     assert loaded_after("from roadest_can.cli import build_parser; build_parser()") == []
     done = subprocess.run([sys.executable, "-m", "roadest_can", "fleet", "--help"], cwd=ROOT,
                           capture_output=True, text=True, check=True)  # fmt: skip
-    assert "--scheduler" in done.stdout and "--workers" in done.stdout
+    for option in ("--scheduler", "--workers", "--config", "--vehicle", "--signal-map"):
+        assert option in done.stdout  # replay's own options, through one place

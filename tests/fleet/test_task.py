@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import json
 import shutil
 
 import pytest
+from fleet_helpers import ROOT, replay_reference
 
+from roadest_can.commands.replay import add_config_options, config_from_args
 from roadest_can.fleet.digest import config_digest
 from roadest_can.fleet.sources import LogSource
 from roadest_can.fleet.task import (
@@ -69,3 +72,22 @@ def test_outputs_are_replaced_whole(job):
     result = json.loads((job.out_dir / RESULT_JSON).read_text())
     assert result["config_digest"] == job.config_digest
     assert set(result["outputs"]) == {ESTIMATES_LOG, ESTIMATES_CSV}
+
+
+def test_vehicle_map_and_profile_as_replay_takes_them(tmp_path):
+    """The real RAV4 log with ``--signal-map``/``--vehicle``: the task's outputs equal
+    ``roadest-can replay`` with the same flags, and the road class is the vehicle core's."""
+    log = ROOT / "data/rav4_2019/2020-02-03-14-31-11_rav4_2019.candump.log"
+    flags = ["--signal-map", str(ROOT / "configs/signal_maps/toyota_rav4_2019.yaml"),
+             "--vehicle", "compact_suv"]  # fmt: skip
+    parser = argparse.ArgumentParser()
+    add_config_options(parser)
+    config = config_from_args(parser.parse_args(flags))
+    job = LogJob(LogSource(log, ""), tmp_path / "out", config, config_digest(config))
+    outcome = run_job(job)
+    assert outcome.row["error"] is None
+    assert outcome.row["road_class_source"] == "csv" and outcome.row["estimator"] == "vehicle"
+    assert outcome.row["config_digest"] != config_digest(load_gateway_config())
+    expected = replay_reference(log, tmp_path / "ref", *flags)
+    assert (job.out_dir / ESTIMATES_LOG).read_bytes() == expected[0]
+    assert (job.out_dir / ESTIMATES_CSV).read_bytes() == expected[1]
