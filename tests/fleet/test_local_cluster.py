@@ -29,6 +29,7 @@ def runs(fleet_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> dict[int,
         bar = re.search(rf"{len(ALL)}/{len(ALL)} \[.*\d+\.\d+ h of log, 2 failed, 0 reused",
                         done.stderr)  # fmt: skip
         assert (bar is not None) == (workers == 1), done.stderr  # on a terminal only
+        assert " INFO distributed" not in done.stderr  # the cluster's chatter stays quiet
         outs[workers] = out
     return outs
 
