@@ -6,23 +6,23 @@
 python-can's :class:`can.io.CanutilsLogReader` reads the same format into :class:`can.Message`
 objects; this reader yields :class:`Frame` objects that carry the same attribute names (so the
 protocol gate accepts either) at a fraction of the cost, and can skip uninteresting ids before
-parsing their payload. Other formats (``.asc``, ``.blf``, ``.trc`` ...) go through
-:class:`can.LogReader`.
+parsing their payload. Other formats (ASC, BLF, TRC, MF4 ...) go through python-can's readers.
 """
 
 from __future__ import annotations
 
 import gzip
 import stat
+import zlib
 from collections.abc import Collection, Iterator
 from pathlib import Path
 from typing import IO, Any, TextIO
 
 import can
 from can.io.generic import BinaryIOMessageReader, TextIOMessageReader
-from can.io.player import MESSAGE_READERS
 
-from roadest_can.errors import InputFileError
+from roadest_can import logformat
+from roadest_can.errors import ConfigError, InputFileError
 from roadest_can.frame import Frame
 from roadest_can.outfile import AtomicFile
 
@@ -184,21 +184,35 @@ def iter_log(
     path = Path(path)
     _check_log_file(path)
     counts = stats if stats is not None else LogStats()
-    if path.suffix.lower() in CANDUMP_SUFFIXES:
+    log_format = _detect(path)
+    if log_format.kind is logformat.LogKind.CANDUMP:
         try:
-            with path.open("r", encoding="ascii", errors="replace") as file:
+            with logformat.open_text(path, log_format) as file:
                 yield from iter_candump(file, ids, counts, str(path))
-        except OSError as exc:
-            raise InputFileError(path, exc.strerror or str(exc), counts.line or None) from None
+        except (OSError, EOFError, zlib.error) as exc:  # a truncated or damaged gzip stream too
+            raise InputFileError(path, _describe(exc), counts.line or None) from None
         return
-    yield from _iter_python_can(path, counts)
+    yield from _iter_python_can(path, log_format, counts)
 
 
-def _iter_python_can(path: Path, counts: LogStats) -> Iterator[Frame]:
-    fmt = path.suffix.lower().lstrip(".") or "(no suffix)"
+def _detect(path: Path) -> logformat.LogFormat:
+    """The log's format from its content (:mod:`roadest_can.logformat`); a FIFO cannot be looked
+    into and read again, so it is candump text, the format of ``candump -L`` piped in."""
+    if stat.S_ISFIFO(path.stat().st_mode):
+        return logformat.LogFormat(logformat.LogKind.CANDUMP)
+    try:
+        return logformat.detect(path)
+    except ConfigError as exc:
+        raise InputFileError(path, exc.problem) from None
+
+
+def _iter_python_can(
+    path: Path, log_format: logformat.LogFormat, counts: LogStats
+) -> Iterator[Frame]:
+    fmt = str(log_format)
     handles: list[IO[Any]] = []  # files opened here: closed here, whatever the reader did
     try:
-        reader = _open_reader(path, handles)
+        reader = _open_reader(path, log_format, handles)
     except InputFileError:
         _close(handles)
         raise
@@ -225,21 +239,15 @@ def _iter_python_can(path: Path, counts: LogStats) -> Iterator[Frame]:
         _close(handles)
 
 
-def _open_reader(path: Path, handles: list[IO[Any]]) -> Any:
-    """python-can's reader for ``path`` (by its suffix, ``.gz`` decompressed), on a file opened
-    here and appended to ``handles``: a reader failing in its constructor leaves it to close."""
-    suffixes = [s.lower() for s in path.suffixes]
-    compressed = bool(suffixes) and suffixes[-1] == ".gz"
-    suffix = suffixes[-2] if compressed and len(suffixes) >= 2 else path.suffix.lower()
-    reader_type: Any = MESSAGE_READERS.get(suffix)
-    if reader_type is None or (compressed and suffix == ".gz"):
-        raise InputFileError(
-            path, f"not a log format python-can reads: {''.join(path.suffixes) or '(no suffix)'}"
-        )
+def _open_reader(path: Path, log_format: logformat.LogFormat, handles: list[IO[Any]]) -> Any:
+    """python-can's reader for the log's format (gzip decompressed), on a file opened here and
+    appended to ``handles``: a reader failing in its constructor leaves it to close."""
+    reader_type: Any = getattr(can, logformat.READERS[log_format.kind])
+    compressed = log_format.gzipped
     text = issubclass(reader_type, TextIOMessageReader)
     if not (text or issubclass(reader_type, BinaryIOMessageReader)):
         if compressed:
-            raise InputFileError(path, f"a compressed {suffix} file cannot be read")
+            raise InputFileError(path, f"a compressed {log_format.kind.name} log cannot be read")
         return reader_type(file=path)  # a database: the reader opens it by name
     handle: Any
     if compressed:
@@ -247,7 +255,10 @@ def _open_reader(path: Path, handles: list[IO[Any]]) -> Any:
     else:
         handle = path.open("r", encoding="utf-8") if text else path.open("rb")
     handles.append(handle)
-    return reader_type(file=handle)
+    try:
+        return reader_type(file=handle)
+    except NotImplementedError as exc:  # MF4 without asammdf (python-can's mf4 extra)
+        raise InputFileError(path, f"{exc} (pip install 'roadest-can[mf4]')") from None
 
 
 def _close(handles: list[IO[Any]]) -> None:

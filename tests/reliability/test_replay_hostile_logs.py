@@ -49,9 +49,19 @@ BAD_LOGS: dict[str, tuple[str, bytes | str, tuple[str, ...]]] = {
     "urandom_trc": ("rnd.trc", _random_bytes(4), ("rnd.trc:", "unreadable trc")),
     "garbage_trc": ("garbage.trc", "garbage here\n", ("garbage.trc:", "no CAN frames")),
     "urandom_csv": ("rnd.csv", _random_bytes(5), ("rnd.csv:", "unreadable csv")),
-    "urandom_db": ("rnd.db", _random_bytes(6), ("rnd.db:", "unreadable db")),
-    "urandom_gz": ("rnd.log.gz", _random_bytes(7), ("rnd.log.gz:", "unreadable gz")),
-    "unknown_suffix": ("log.xyz", GOOD_LINE, ("log.xyz:", "not a log format python-can reads")),
+    "urandom_db": ("rnd.db", _random_bytes(6), ("rnd.db:", "unreadable sqlite")),
+    # a gzip header on random bytes: the stream breaks where it is looked into
+    "urandom_gz": (
+        "rnd.log.gz",
+        b"\x1f\x8b\x08\x00" + _random_bytes(7),
+        ("rnd.log.gz:", "cannot read"),
+    ),
+    # the format comes from the content; a suffix and content that say nothing known are refused
+    "unknown_format": (
+        "log.xyz",
+        "hello, not a log\n",
+        ("log.xyz:", "not a CAN log python-can reads"),
+    ),
     "foreign_ids_only": (
         "foreign.log",
         "(1000.0) vcan0 200#0011\n(1000.1) vcan0 201#00\n",
