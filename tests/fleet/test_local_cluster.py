@@ -66,7 +66,8 @@ def test_table_has_a_row_per_log_with_its_figures(runs, fleet_dir):
     assert paper["start_time_s"] == START_S
     assert paper["start_time_utc"] == pd.Timestamp(START_S, unit="s", tz="UTC")
     assert paper["channel"] == "can0" and paper["log_format"] == "candump"
-    assert paper["rejected_total"] == 0 and paper["accepted"] + paper["ignored"] == paper["frames_in"]
+    assert paper["rejected_total"] == 0
+    assert paper["accepted"] + paper["ignored"] == paper["frames_in"]
     assert rows["carA/ice_patch.log.gz"]["log_format"] == "candump+gzip"
     assert rows["carC/blf_named.log"]["log_format"] == "blf"
     assert rows["carC/drive.blf.gz"]["log_format"] == "blf+gzip"
