@@ -1,4 +1,8 @@
-"""Build: the metadata is in pyproject.toml; this file only adds the mypyc-compiled hot path.
+"""Build: the metadata is in pyproject.toml; this file adds the mypyc-compiled hot path and the data.
+
+The data files (``dbc/`` and ``configs/`` at the top of the checkout, their single source) are
+copied into the built package as ``roadest_can/data/`` (``roadest_can.resources`` finds them there
+through ``importlib.resources``), so a wheel runs anywhere without ``ROADEST_CAN_DATA``.
 
 ``ROADEST_CAN_COMPILE`` = ``auto`` (default: compile when a C compiler and the Python headers are
 present, else build pure Python with a warning), ``1`` (compile or fail), ``0`` (pure Python).
@@ -17,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from setuptools import setup
+from setuptools.command.build_py import build_py
 
 HERE = Path(__file__).resolve().parent
 
@@ -68,4 +73,20 @@ def _ext_modules() -> list:
     )
 
 
-setup(ext_modules=_ext_modules())
+class BuildPyWithData(build_py):
+    """``build_py`` that also copies ``dbc/`` and ``configs/`` into ``roadest_can/data/``."""
+
+    def run(self) -> None:
+        super().run()
+        if self.editable_mode:  # an editable install reads them from the checkout
+            return
+        target = Path(self.build_lib) / "roadest_can" / "data"
+        shutil.rmtree(target, ignore_errors=True)  # no file deleted from the checkout lingers
+        for name in ("dbc", "configs"):  # roadest_can.resources.DATA_DIRS
+            source = HERE / name
+            if not (source / ".").is_dir():
+                sys.exit(f"roadest-can: {source} missing; build from a checkout or its sdist")
+            shutil.copytree(source, target / name, dirs_exist_ok=True)
+
+
+setup(ext_modules=_ext_modules(), cmdclass={"build_py": BuildPyWithData})

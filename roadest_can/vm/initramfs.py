@@ -21,11 +21,11 @@ from roadest_can.vm.kernel import Kernel
 BUSYBOX = Path("/bin/busybox")
 #: busybox applets the init script calls
 APPLETS = (
-    "sh", "cat", "chroot", "dd", "echo", "insmod", "ip", "mkdir", "mount", "poweroff",
-    "printf", "sleep", "sync", "umount",
+    "sh", "cat", "chroot", "dd", "echo", "insmod", "ip", "ln", "mkdir", "mount", "poweroff",
+    "printf", "sleep", "switch_root", "sync", "umount",
 )  # fmt: skip
 #: bumped when the archive layout changes, so cached archives are rebuilt
-FORMAT = "1"
+FORMAT = "2"
 
 
 @dataclass(frozen=True)
@@ -75,7 +75,7 @@ def entries(kernel: Kernel, busybox: Path = BUSYBOX, init: str = INIT_SCRIPT) ->
         raise VmError(f"{busybox} not found: install busybox-static")
     d, f, x = stat.S_IFDIR | 0o755, stat.S_IFREG | 0o644, stat.S_IFREG | 0o755
     items = [Entry(p, d) for p in ("bin", "dev", "etc", "lib", "lib/modules", "proc", "sys")]
-    items += [Entry(p, d) for p in ("lower", "rw", "newroot")]
+    items += [Entry(p, d) for p in ("lower", "project", "rw", "newroot")]
     items.append(Entry("dev/console", stat.S_IFCHR | 0o600, rdev=(5, 1)))
     items.append(Entry("bin/busybox", x, busybox.read_bytes()))
     items += [Entry(f"bin/{a}", stat.S_IFLNK | 0o777, b"busybox") for a in APPLETS]

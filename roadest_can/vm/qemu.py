@@ -41,6 +41,8 @@ class VmSpec:
     cpus: int = 2
     host_root: Path = Path("/")
     extra_append: tuple[str, ...] = field(default_factory=tuple)
+    #: further read-only 9p shares as (mount tag, host directory)
+    extra_shares: tuple[tuple[str, Path], ...] = field(default_factory=tuple)
 
 
 def kvm_openable(device: str = "/dev/kvm") -> bool:
@@ -70,7 +72,7 @@ def accel_override(environ: dict[str, str] | None = None) -> Accel | None:
 
 def command_line(spec: VmSpec) -> list[str]:
     """The qemu argv for ``spec``: no devices but the serial console, two 9p shares, debug exit."""
-    for path in (spec.share, spec.host_root):
+    for path in (spec.share, spec.host_root, *(p for _, p in spec.extra_shares)):
         if any(c.isspace() or c in ",=" for c in str(path)):
             raise VmError(f"{path}: the VM cannot share a path with whitespace, ',' or '='")
     if spec.accel is Accel.KVM:
@@ -79,6 +81,11 @@ def command_line(spec: VmSpec) -> list[str]:
         accel = ["-accel", "tcg", "-cpu", "max"]
     append = ["console=ttyS0", "quiet", "panic=-1", f"roadest.share={spec.share}"]
     append += spec.extra_append
+    extra: list[str] = []
+    for tag, path in spec.extra_shares:
+        fsdev = f"local,id={tag},path={path},security_model=none,readonly=on,multidevs=remap"
+        extra += ["-fsdev", fsdev]
+        extra += ["-device", f"virtio-9p-pci,fsdev={tag},mount_tag={tag}"]
     return [
         QEMU,
         *accel,
@@ -95,6 +102,7 @@ def command_line(spec: VmSpec) -> list[str]:
         "-device", "virtio-9p-pci,fsdev=hostroot,mount_tag=hostroot",
         "-fsdev", f"local,id=share,path={spec.share},security_model=none,multidevs=remap",
         "-device", "virtio-9p-pci,fsdev=share,mount_tag=share",
+        *extra,
     ]  # fmt: skip
 
 

@@ -8,6 +8,7 @@ writable share ``<run>/``, which the command can also use for result files.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import os
 import platform
@@ -21,7 +22,7 @@ from pathlib import Path
 
 from roadest_can.errors import VmError
 from roadest_can.vm import cache as vm_cache
-from roadest_can.vm import guest, initramfs, kernel, qemu
+from roadest_can.vm import guest, initramfs, kernel, qemu, rootfs
 from roadest_can.vm.qemu import Accel
 
 log = logging.getLogger(__name__)
@@ -57,9 +58,11 @@ class VmRun:
     share: Path  #: the run's directory, shared read-write with the guest
     serial_log: Path
     accel: Accel
-    boot_to_ready_s: float | None  #: host wall time from qemu start to vcan up
-    guest_ready_uptime_s: float | None  #: the guest's own uptime at vcan up
+    boot_to_ready_s: float | None  #: host wall time from qemu start to vcan up (systemd: the run)
+    guest_ready_uptime_s: float | None  #: the guest's own uptime then
     wall_s: float  #: host wall time of the whole VM run
+    #: systemd guest: monotonic time since boot at which multi-user.target was reached, s
+    multi_user_s: float | None = None
 
     def output(self) -> str:
         return self.serial_log.read_text(errors="replace")
@@ -81,6 +84,20 @@ def guest_env(extra: Mapping[str, str] | None = None) -> dict[str, str]:
     env.pop(vm_cache.ENV_VAR, None)
     env.update(extra or {})
     env[IN_VM_ENV] = "1"
+    return env
+
+
+#: the systemd guest's command environment: the project's venv first, as on a vehicle
+SYSTEMD_GUEST_PATH = f"{rootfs.VENV}/bin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin"
+GUEST_KIND_ENV = "ROADEST_GUEST"
+
+
+def systemd_guest_env(extra: Mapping[str, str] | None = None) -> dict[str, str]:
+    """The environment of a command in the systemd guest (none of the host's paths)."""
+    env = {"PATH": SYSTEMD_GUEST_PATH, "HOME": "/root", "LANG": "C.UTF-8"}
+    env |= {k: v for k, v in os.environ.items() if k in ("CI", "PYTHONHASHSEED", "TZ")}
+    env |= {"PYTHONDONTWRITEBYTECODE": "1", IN_VM_ENV: "1", GUEST_KIND_ENV: "systemd"}
+    env.update(extra or {})
     return env
 
 
@@ -135,6 +152,7 @@ def run_in_vm(
     accel: Accel | None = None,
     echo: Callable[[str], None] | None = None,
     share: Path | None = None,
+    systemd: rootfs.SystemdRoot | None = None,
 ) -> VmRun:
     """Boot the guest, run ``argv`` there (cwd default: the current directory) and power off.
 
@@ -142,14 +160,28 @@ def run_in_vm(
     ``share`` (default: :func:`new_share`) is an empty directory the command may write results to.
     Raises :class:`VmError` (with the tail of the console) if the guest fails to boot, to set up
     vcan, or to report a status within ``timeout_s``. The command's own status is returned.
+
+    With ``systemd`` the guest boots those layers with systemd as PID 1 and runs ``argv`` from a
+    unit once ``multi-user.target`` is reached; ``cwd`` (default: the current directory) must then
+    be inside the checkout, which is shared read-only at its own path.
     """
     image = image or build_image()
     accel = accel or choose_accel(image)
     share = share or new_share(image.cache)
     workdir = str(Path(cwd or os.getcwd()).resolve())
-    script = guest.command_script(argv, guest_env() if env is None else dict(env), workdir)
+    if env is None:
+        env = guest_env() if systemd is None else systemd_guest_env()
+    script = guest.command_script(argv, dict(env), workdir)
     (share / "cmd.sh").write_text(script)
     spec = qemu.VmSpec(image.kernel.vmlinuz, image.initramfs, share, accel, cpus=_cpus())
+    if systemd is not None:
+        repo = _checkout_of(Path(workdir))
+        spec = dataclasses.replace(
+            spec,
+            host_root=systemd.system,
+            extra_append=("roadest.mode=systemd", f"roadest.repo={repo}"),
+            extra_shares=(("project", systemd.project), ("repo", repo)),
+        )
     serial_log = share / "serial.log"
     log.info("booting the VM (%s) for: %s", accel.value, " ".join(argv))
     console = _Console(serial_log, echo)
@@ -190,8 +222,23 @@ def run_in_vm(
     if status is not None and status != (returncode & 0x7F):
         log.warning("guest status %d in %s but %d at the exit port", returncode, rc_file, status)
     return VmRun(
-        returncode, share, serial_log, accel, console.ready_s, console.ready_uptime_s, wall_s
+        returncode,
+        share,
+        serial_log,
+        accel,
+        console.ready_s,
+        console.ready_uptime_s,
+        wall_s,
+        console.multi_user_s,
     )
+
+
+def _checkout_of(directory: Path) -> Path:
+    """The checkout (the directory with ``pyproject.toml``) that ``directory`` is in."""
+    for candidate in (directory, *directory.parents):
+        if (candidate / "pyproject.toml").is_file():
+            return candidate
+    raise VmError(f"{directory} is not inside a checkout (no pyproject.toml above it)")
 
 
 def _cpus() -> int:
@@ -210,6 +257,7 @@ class _Console:
         self.echo = echo
         self.ready_s: float | None = None
         self.ready_uptime_s: float | None = None
+        self.multi_user_s: float | None = None
         self._lines: list[str] = []
 
     def read(self, stream: object, start: float) -> None:
@@ -219,6 +267,9 @@ class _Console:
                 if line.startswith(guest.READY_MARKER) and self.ready_s is None:
                     self.ready_s = time.monotonic() - start
                     self.ready_uptime_s = _uptime_field(line)
+                    multi_user_us = _uptime_field(line, "multi_user_us=")
+                    if multi_user_us is not None:
+                        self.multi_user_s = multi_user_us / 1e6
                 self._lines.append(line)
                 out.write(line + "\n")
                 out.flush()
@@ -229,11 +280,11 @@ class _Console:
         return "\n".join(self._lines)
 
 
-def _uptime_field(line: str) -> float | None:
+def _uptime_field(line: str, key: str = "uptime=") -> float | None:
     for word in line.split():
-        if word.startswith("uptime="):
+        if word.startswith(key):
             try:
-                return float(word.removeprefix("uptime="))
+                return float(word.removeprefix(key))
             except ValueError:
                 return None
     return None
