@@ -10,8 +10,10 @@ STAMP := $(VENV)/.installed
 # and the Python headers for the mypyc-compiled hot path.
 APT_PACKAGES := can-utils qemu-system-x86 busybox-static systemd gcc python3-dev
 CONTAINER_APT_PACKAGES := podman debootstrap
+SYSTEMD_APT_PACKAGES := debootstrap
 
-.PHONY: all venv deps sysdeps demo test test-unit test-vcan lint fuzz bench paper test-container clean
+.PHONY: all venv deps sysdeps demo test test-unit test-vcan lint fuzz bench paper test-container \
+	test-systemd clean
 
 all: test
 
@@ -63,12 +65,13 @@ demo: venv
 	$(VENV)/bin/roadest-can demo
 
 # Every test: unit, in-process bus, and the vcan tests (natively or inside the project's VM).
-# The container image test (root, podman) is its own target, run by CI after this one.
+# The container image test (root, podman) and the systemd guest's tests (root, debootstrap) are
+# their own targets, run by CI after this one.
 test: deps lint
-	$(PY) -m pytest -q -m "not podman"
+	$(PY) -m pytest -q -m "not podman and not systemd"
 
 test-unit: venv
-	$(PY) -m pytest -q -m "not vcan and not podman"
+	$(PY) -m pytest -q -m "not vcan and not podman and not systemd"
 
 test-vcan: deps
 	$(PY) -m pytest -q -m vcan
@@ -98,6 +101,15 @@ test-container: venv
 	  $$SUDO apt-get update -qq && \
 	  DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq --no-install-recommends $(CONTAINER_APT_PACKAGES); }
 	$(PY) -m pytest -q -m podman tests/deploy
+
+# The gateway under a real systemd (PID 1) in the project's VM, installed from its wheel, on vcan0
+# (tests/systemd, docs/deploy.md). Root: the guest's root file system is made with debootstrap.
+test-systemd: deps
+	@command -v debootstrap >/dev/null || { \
+	  SUDO=""; [ "$$(id -u)" = 0 ] || SUDO=sudo; \
+	  $$SUDO apt-get update -qq && \
+	  DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq --no-install-recommends $(SYSTEMD_APT_PACKAGES); }
+	$(PY) -m pytest -q -m systemd tests/systemd
 
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache build *.egg-info

@@ -37,7 +37,8 @@ Description=roadest-can VM: run the test command once the system is up
 After=multi-user.target
 
 [Service]
-Type=oneshot
+# simple, not oneshot: the boot is finished once this starts, so systemd-analyze can tell its time
+Type=simple
 ExecStart=/bin/sh {RUNNER_SCRIPT_PATH}
 StandardInput=null
 StandardOutput=tty
@@ -54,6 +55,8 @@ done
 read -r up _ < /proc/uptime
 mu=$(systemctl show -P ActiveEnterTimestampMonotonic multi-user.target)
 echo "{READY_MARKER} uptime=$up multi_user_us=$mu"
+systemd-analyze time --no-pager
+systemd-analyze blame --no-pager | head -n 8
 systemctl list-units --state=failed --no-legend --plain --no-pager
 sh "$SHARE/cmd.sh" < /dev/null
 rc=$?

@@ -10,6 +10,11 @@ the selected ``vcan`` items are routed:
   proxy then reports its own test's outcome from the inner JUnit XML, failure text included;
 * if the VM cannot be built or booted, every proxy fails with the reason. Nothing is skipped for
   lack of vcan; a test that skips itself inside the VM fails instead when ``CI=true``.
+
+The ``systemd``-marked tests (``tests/systemd``, ``make test-systemd``) always run in the systemd
+guest (:mod:`roadest_can.vm.rootfs`): the same proxies, one boot for all of them, the inner
+pytest run by the guest's own Python as root once systemd has reached ``multi-user.target``.
+Inside that guest (``ROADEST_GUEST=systemd``) they run as they are.
 """
 
 from __future__ import annotations
@@ -23,8 +28,9 @@ from pathlib import Path
 import pytest
 
 from roadest_can.errors import VmError
-from roadest_can.vm import junit
+from roadest_can.vm import junit, rootfs
 from roadest_can.vm.runner import (
+    GUEST_KIND_ENV,
     IN_VM_ENV,
     VmRun,
     build_image,
@@ -36,9 +42,15 @@ from roadest_can.vm.runner import (
 from roadest_can.vm.vcan import native_vcan_problem
 
 MARK = "vcan"
+SYSTEMD_MARK = "systemd"
+#: the systemd tests' directory: the inner run loads no conftest above it (the guest has only
+#: the product's runtime, not the test dependencies of the checkout)
+SYSTEMD_TESTS = Path("tests") / "systemd"
+GUEST_PYTHON = "/usr/bin/python3"
 MODE_ENV = "ROADEST_VCAN"  #: auto (default), native or vm
 TIMEOUT_ENV = "ROADEST_VM_TIMEOUT_S"
 _SESSION = pytest.StashKey["VmSession"]()
+_SYSTEMD_SESSION = pytest.StashKey["VmSession"]()
 
 
 class HarnessFailure(Exception):
@@ -68,12 +80,20 @@ def choose_route(environ: dict[str, str] | None = None) -> Route:
     return Route("vm", f"no native vcan: {problem}")
 
 
-def inner_pytest_argv(config: pytest.Config, nodeids: list[str], junit_xml: Path) -> list[str]:
+def inner_pytest_argv(
+    config: pytest.Config,
+    nodeids: list[str],
+    junit_xml: Path,
+    python: str = sys.executable,
+    confcutdir: Path | None = None,
+) -> list[str]:
     """The pytest command run in the guest for ``nodeids``."""
-    argv = [sys.executable, "-m", "pytest", "-p", "no:cacheprovider", "-q", "-rfEs", "--color=no"]
+    argv = [python, "-m", "pytest", "-p", "no:cacheprovider", "-q", "-rfEs", "--color=no"]
     argv += ["--rootdir", str(config.rootpath)]
     if config.inipath is not None:
         argv += ["-c", str(config.inipath)]
+    if confcutdir is not None:
+        argv += ["--confcutdir", str(confcutdir)]
     argv += [f"--junitxml={junit_xml}", "-o", "junit_family=xunit2", "-o", "junit_logging=all"]
     return [*argv, "--", *nodeids]
 
@@ -81,8 +101,15 @@ def inner_pytest_argv(config: pytest.Config, nodeids: list[str], junit_xml: Path
 class VmSession:
     """One VM boot running every selected vcan test; results looked up per node id."""
 
-    def __init__(self, config: pytest.Config, nodeids: list[str], why_not_native: str) -> None:
+    def __init__(
+        self,
+        config: pytest.Config,
+        nodeids: list[str],
+        why_not_native: str,
+        guest: str = MARK,
+    ) -> None:
         self.config = config
+        self.guest = guest  #: ``vcan`` (the host's root) or ``systemd`` (the systemd guest)
         self.nodeids = nodeids
         self.why_not_native = why_not_native
         self.run: VmRun | None = None
@@ -112,25 +139,36 @@ class VmSession:
         return result
 
     def _boot(self) -> None:
-        self._say(f"vcan: {self.why_not_native}; running {len(self.nodeids)} test(s) in the VM")
+        what = self.guest
+        self._say(f"{what}: {self.why_not_native}; running {len(self.nodeids)} test(s) in the VM")
         start = time.monotonic()
         try:
             image = build_image()
             accel = choose_accel(image)
             share = new_share(image.cache)
             report = share / "junit.xml"
+            if self.guest == SYSTEMD_MARK:
+                systemd = rootfs.prepare(image.cache, self.config.rootpath)
+                confcutdir = self.config.rootpath / SYSTEMD_TESTS
+                argv = inner_pytest_argv(
+                    self.config, self.nodeids, report, GUEST_PYTHON, confcutdir
+                )
+            else:
+                systemd = None
+                argv = inner_pytest_argv(self.config, self.nodeids, report)
             verbose = self.config.get_verbosity() >= 2
             self.run = run_in_vm(
-                inner_pytest_argv(self.config, self.nodeids, report),
+                argv,
                 cwd=self.config.rootpath,
-                timeout_s=float(os.environ.get(TIMEOUT_ENV, "600")),
+                timeout_s=float(os.environ.get(TIMEOUT_ENV, "900")),
                 image=image,
                 accel=accel,
                 share=share,
                 echo=self._say if verbose else None,
+                systemd=systemd,
             )
         except VmError as exc:
-            self.error = f"vcan tests cannot run: {self.why_not_native}, and the VM failed: {exc}"
+            self.error = f"{what} tests cannot run: {self.why_not_native}, and the VM failed: {exc}"
             return
         self.inner_tail = tail(self.run.output())
         if not report.is_file():
@@ -145,8 +183,8 @@ class VmSession:
             self.error = f"{report}: {exc}"
             return
         self._say(
-            f"vcan: VM ({self.run.accel.value}) done in {time.monotonic() - start:.1f} s,"
-            f" vcan up after {self.run.boot_to_ready_s or float('nan'):.1f} s,"
+            f"{what}: VM ({self.run.accel.value}) done in {time.monotonic() - start:.1f} s,"
+            f" ready after {self.run.boot_to_ready_s or float('nan'):.1f} s,"
             f" inner pytest exit {self.run.returncode}; log {self.run.serial_log}"
         )
 
@@ -184,6 +222,10 @@ class VcanVmItem(pytest.Item):
             pytest.skip(f"(in the VM) {result.message}")
         raise HarnessFailure(f"failed inside the VM: {result.message}\n{result.details}")
 
+    @property
+    def location_text(self) -> str:
+        return f"{self.session_vm.guest}, in the VM"
+
     def repr_failure(self, excinfo, style=None):  # signature as in pytest.Item
         if isinstance(excinfo.value, HarnessFailure):
             return str(excinfo.value)
@@ -199,14 +241,32 @@ class VcanVmItem(pytest.Item):
         return item
 
     def reportinfo(self) -> tuple[Path, int | None, str]:
-        return self.path, None, f"{self.name} [vcan, in the VM]"
+        return self.path, None, f"{self.name} [{self.location_text}]"
 
 
 @pytest.hookimpl(trylast=True)
 def pytest_collection_modifyitems(
     session: pytest.Session, config: pytest.Config, items: list[pytest.Item]
 ) -> None:
-    vcan_items = [item for item in items if item.get_closest_marker(MARK) is not None]
+    systemd_items = [item for item in items if item.get_closest_marker(SYSTEMD_MARK) is not None]
+    if systemd_items and os.environ.get(GUEST_KIND_ENV) != SYSTEMD_MARK:
+        vm_systemd = VmSession(
+            config,
+            [item.nodeid for item in systemd_items],
+            "systemd as PID 1 is in the systemd guest only",
+            guest=SYSTEMD_MARK,
+        )
+        config.stash[_SYSTEMD_SESSION] = vm_systemd
+        systemd_proxies = {
+            item.nodeid: VcanVmItem.standing_in_for(item, vm_systemd) for item in systemd_items
+        }
+        items[:] = [systemd_proxies.get(item.nodeid, item) for item in items]
+    vcan_items = [
+        item
+        for item in items
+        if item.get_closest_marker(MARK) is not None
+        and item.get_closest_marker(SYSTEMD_MARK) is None
+    ]
     if not vcan_items:
         return
     route = choose_route()
@@ -221,6 +281,21 @@ def pytest_collection_modifyitems(
 
 
 def pytest_terminal_summary(terminalreporter: pytest.TerminalReporter) -> None:
+    _summary_vcan(terminalreporter)
+    vm = terminalreporter.config.stash.get(_SYSTEMD_SESSION, None)
+    if vm is None or vm.run is None:
+        return
+    run = vm.run
+    terminalreporter.write_sep("-", "systemd tests in the VM")
+    terminalreporter.write_line(
+        f"{len(vm.nodeids)} test(s), accel {run.accel.value}, multi-user.target reached "
+        f"{run.multi_user_s or float('nan'):.1f} s after boot (guest monotonic clock), tests "
+        f"started {run.boot_to_ready_s or float('nan'):.1f} s after qemu start, whole VM run "
+        f"{run.wall_s:.1f} s, inner pytest exit {run.returncode}; console log {run.serial_log}"
+    )
+
+
+def _summary_vcan(terminalreporter: pytest.TerminalReporter) -> None:
     vm = terminalreporter.config.stash.get(_SESSION, None)
     if vm is None or vm.run is None:
         return

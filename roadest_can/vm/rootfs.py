@@ -88,7 +88,7 @@ MASKED = (
 VENV = "/opt/roadest-can"
 WHEELS_MOUNT = "/mnt/wheels"
 #: bumped when the layout of a layer changes, so cached layers are rebuilt
-FORMAT = "1"
+FORMAT = "2"
 
 
 @dataclass(frozen=True)
@@ -203,6 +203,9 @@ def _configure(root: Path, key: str) -> None:
     (root / "etc/hostname").write_text("roadest-vm\n")
     (root / "etc/fstab").write_text("# the root is an overlay set up by the initramfs\n")
     (root / "etc/resolv.conf").write_text("")  # the guest has no network
+    journald = root / "etc/systemd/journald.conf.d"
+    journald.mkdir(parents=True, exist_ok=True)
+    (journald / "roadest-vm.conf").write_text("[Journal]\nStorage=volatile\n")  # RAM only
     for mountpoint in (VENV, WHEELS_MOUNT):
         (root / mountpoint.lstrip("/")).mkdir(parents=True, exist_ok=True)
 
