@@ -55,8 +55,6 @@ done
 read -r up _ < /proc/uptime
 mu=$(systemctl show -P ActiveEnterTimestampMonotonic multi-user.target)
 echo "{READY_MARKER} uptime=$up multi_user_us=$mu"
-systemd-analyze time --no-pager
-systemd-analyze blame --no-pager | head -n 8
 systemctl list-units --state=failed --no-legend --plain --no-pager
 sh "$SHARE/cmd.sh" < /dev/null
 rc=$?

@@ -83,6 +83,20 @@ MASKED = (
     "systemd-update-done.service",
     "systemd-update-utmp.service",
     "systemd-update-utmp-runlevel.service",
+    "systemd-user-sessions.service",  # nobody logs in
+    "systemd-sysusers.service",  # the users were made when the packages were installed
+    "systemd-modules-load.service",  # the initramfs loads the modules
+    "systemd-sysctl.service",
+    "systemd-random-seed.service",
+    "systemd-journal-flush.service",  # the journal is volatile (RAM only)
+    "systemd-remount-fs.service",
+    "systemd-pstore.service",
+    "dev-hugepages.mount",
+    "sys-kernel-debug.mount",
+    "sys-kernel-tracing.mount",
+    "sys-kernel-config.mount",
+    "sys-fs-fuse-connections.mount",
+    "proc-sys-fs-binfmt_misc.automount",
 )
 #: where the project's venv lives in the guest (and the wheels are mounted while building it)
 VENV = "/opt/roadest-can"

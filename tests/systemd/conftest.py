@@ -10,6 +10,7 @@ from __future__ import annotations
 import itertools
 import shutil
 from collections.abc import Callable, Iterator
+from pathlib import Path
 
 import pytest
 from systemd_helpers import (
@@ -34,6 +35,15 @@ ORDER = (
     "test_stop.py",
 )
 _ecu_numbers = itertools.count(1)
+EMULATION_DROP_IN = Path("/etc/systemd/system/roadest-can.service.d/emulated-guest.conf")
+#: Under qemu TCG (no KVM) Python runs 13-50x slower than natively and the guest's vCPUs stall
+#: for seconds when the host is loaded: the unit's WatchdogSec=2s and TimeoutStartSec=30s are
+#: for a real gateway. The mechanism under test is the same; the tests read the values back from
+#: systemd (WatchdogUSec) and derive their bounds from them. tests/deploy checks the unit's own.
+EMULATION_SETTINGS = """[Service]
+WatchdogSec=10s
+TimeoutStartSec=180s
+"""
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
@@ -50,6 +60,9 @@ def installed() -> str:
     done = run("roadest-can", "install-systemd", "--interface", INTERFACE)
     # The default config was installed; the tests run the HIL config (a 100 Hz loop for TCG).
     install_test_config()
+    if run("systemd-detect-virt", check=False).stdout.strip() == "qemu":  # emulated, not KVM
+        EMULATION_DROP_IN.parent.mkdir(parents=True, exist_ok=True)
+        EMULATION_DROP_IN.write_text(EMULATION_SETTINGS)
     run("systemctl", "daemon-reload")
     return done.stdout
 

@@ -73,6 +73,18 @@ def show(unit: str = UNIT, properties: tuple[str, ...] = PROPERTIES) -> dict[str
     return dict(line.split("=", 1) for line in out.splitlines() if "=" in line)
 
 
+_TIMESPAN_UNITS_S = {"us": 1e-6, "ms": 1e-3, "s": 1.0, "min": 60.0, "h": 3600.0}
+
+
+def timespan_s(text: str) -> float:
+    """A time span as ``systemctl show`` prints it (``2s``, ``1min 30s``, ``500ms``), in s."""
+    total = 0.0
+    for part in text.split():
+        number = part.rstrip("abcdefghijklmnopqrstuvwxyz")
+        total += float(number) * _TIMESPAN_UNITS_S[part[len(number) :] or "us"]
+    return total
+
+
 def monotonic_s() -> float:
     """CLOCK_MONOTONIC, the clock of systemd's ``*Monotonic`` timestamps and the journal's."""
     return time.clock_gettime(time.CLOCK_MONOTONIC)

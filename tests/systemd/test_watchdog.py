@@ -6,7 +6,7 @@ import os
 import signal
 
 import pytest
-from systemd_helpers import first, journal, monotonic_s, wait_running
+from systemd_helpers import first, journal, monotonic_s, timespan_s, wait_running
 
 pytestmark = pytest.mark.systemd
 
@@ -18,7 +18,7 @@ MARGIN_S = 2.0
 
 def test_sigstop_is_caught_by_the_watchdog_and_the_service_restarted(running):
     before = running
-    watchdog_s = int(before["WatchdogUSec"]) / 1e6
+    watchdog_s = timespan_s(before["WatchdogUSec"])
     assert watchdog_s > 0, before
     pid = int(before["MainPID"])
     earlier = [e for e in journal() if e.invocation == before["InvocationID"]]
