@@ -2,7 +2,8 @@
 
 No registry is reachable and ``podman run`` is not permitted here, so: the base image is made
 locally (``debootstrap --variant=minbase bookworm``, imported as ``debian:bookworm-slim``; the
-rootfs tarball is cached in ``vm-cache/container/``), the build runs with ``--isolation chroot`` on
+rootfs tarball is cached in ``vm-cache/container/`` and is also the base of the systemd guest's
+root, ``roadest_can/vm/rootfs.py``), the build runs with ``--isolation chroot`` on
 the vfs driver in a temporary storage root, and the image is exercised by ``podman create`` +
 ``podman mount`` + ``chroot`` with the image's user and environment.
 """
@@ -28,26 +29,16 @@ import pytest
 from roadest_can import __version__
 from roadest_can.buildinfo import COMPILED_MODULES
 from roadest_can.systemd.status_file import ServiceState, ServiceStatus, write_status
+from roadest_can.vm.cache import cache_dir
+from roadest_can.vm.rootfs import base_tarball
 
 pytestmark = pytest.mark.podman
 
 REPO = Path(__file__).resolve().parents[2]
-CACHE = REPO / "vm-cache" / "container"
-BASE_TARBALL = CACHE / "debian-bookworm-minbase.tar"
 BASE_IMAGE = "docker.io/library/debian:bookworm-slim"
 IMAGE = "localhost/roadest-can:test"
 #: debian slim 77 MB + python3 + numpy and the other runtime wheels; scipy alone would add 100+
 MAX_IMAGE_MB = 300
-MIRROR = os.environ.get("DEBIAN_MIRROR", "http://deb.debian.org/debian")
-# What the slim image leaves out (docs, man pages, locales, apt caches).
-SLIM_EXCLUDES = [
-    "./var/cache/apt/archives/*.deb",
-    "./var/cache/apt/*.bin",
-    "./var/lib/apt/lists/*",
-    "./usr/share/doc/*",
-    "./usr/share/man/*",
-    "./usr/share/locale/*",
-]
 # candump -L: "(1.000000) vcan0 123#DEADBEEF"
 CANDUMP_LINE = re.compile(r"^\(\d+\.\d+\) \S+ [0-9A-F]{3,8}#[0-9A-F]*$")
 
@@ -77,21 +68,6 @@ class Podman:
         return _run(self.cmd(*args), timeout_s).stdout
 
 
-def _base_tarball(tmp: Path) -> Path:
-    """A Debian bookworm minbase rootfs as a tar, cached between runs."""
-    if BASE_TARBALL.is_file():
-        return BASE_TARBALL
-    CACHE.mkdir(parents=True, exist_ok=True)
-    rootfs = tmp / "rootfs"
-    _run(["debootstrap", "--variant=minbase", "bookworm", str(rootfs), MIRROR], timeout_s=900)
-    partial = BASE_TARBALL.with_suffix(".partial")
-    excludes = [f"--exclude={pattern}" for pattern in SLIM_EXCLUDES]
-    _run(["tar", "-C", str(rootfs), *excludes, "-cf", str(partial), "."])
-    partial.rename(BASE_TARBALL)
-    shutil.rmtree(rootfs)
-    return BASE_TARBALL
-
-
 def _build_args() -> list[str]:
     """Give pip inside the build the CA bundle and index this host uses (a proxy here)."""
     args: list[str] = []
@@ -116,8 +92,8 @@ def podman(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Podman]:
 
 
 @pytest.fixture(scope="module")
-def image(podman: Podman, tmp_path_factory: pytest.TempPathFactory) -> dict:
-    tarball = _base_tarball(tmp_path_factory.mktemp("base"))
+def image(podman: Podman) -> dict:
+    tarball = base_tarball(cache_dir() / "container")
     podman("import", str(tarball), BASE_IMAGE)
     podman(
         "build",
