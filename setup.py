@@ -1,4 +1,4 @@
-"""Build: the metadata is in pyproject.toml; this file adds the mypyc-compiled hot path and the data.
+"""Build: metadata in pyproject.toml; this file adds the mypyc-compiled hot path and the data.
 
 The data files (``dbc/`` and ``configs/`` at the top of the checkout, their single source) are
 copied into the built package as ``roadest_can/data/`` (``roadest_can.resources`` finds them there
