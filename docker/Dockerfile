@@ -16,8 +16,11 @@ RUN apt-get update \
       python3 python3-venv python3-dev gcc libc6-dev ca-certificates \
  && apt-get clean && rm -rf /var/lib/apt/lists/*
 
-COPY pyproject.toml setup.py mypyc.ini README.md /src/
+COPY pyproject.toml setup.py mypyc.ini README.md MANIFEST.in /src/
 COPY roadest_can /src/roadest_can
+# the wheel carries them as package resources (roadest_can/data/, copied by setup.py)
+COPY dbc /src/dbc
+COPY configs /src/configs
 RUN python3 -m venv /opt/build \
  && ROADEST_CAN_COMPILE=1 /opt/build/bin/pip wheel --no-cache-dir --no-deps \
       ${PIP_CERT:+--cert "$PIP_CERT"} ${PIP_INDEX_URL:+--index-url "$PIP_INDEX_URL"} \
@@ -42,19 +45,17 @@ RUN python3 -m venv /opt/roadest-can \
  && /opt/roadest-can/bin/pip uninstall -y -q pip setuptools \
  && rm -rf /wheels
 
-# The data files (DBC, vehicle parameters, scenarios) where roadest_can.resources looks for them.
-COPY dbc /usr/share/roadest-can/dbc
-COPY configs /usr/share/roadest-can/configs
-
+# The data files (DBC, vehicle parameters, scenarios) are in the wheel; the default config is
+# copied from there.
 RUN useradd --system --uid 10001 --user-group --no-create-home --home-dir /var/lib/roadest-can \
       --shell /usr/sbin/nologin roadest \
  && install -d -m 0755 /etc/roadest-can \
- && cp /usr/share/roadest-can/configs/gateway.yaml /etc/roadest-can/gateway.yaml \
+ && cp "$(/opt/roadest-can/bin/python -c 'from roadest_can import resources; print(resources.config_path("gateway.yaml"))')" \
+      /etc/roadest-can/gateway.yaml \
  && install -d -m 0700 -o roadest -g roadest /var/lib/roadest-can
 
 # STATE_DIRECTORY as systemd would set it: theta state and the status file read by `health`.
 ENV PATH=/opt/roadest-can/bin:/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin \
-    ROADEST_CAN_DATA=/usr/share/roadest-can \
     STATE_DIRECTORY=/var/lib/roadest-can \
     PYTHONUNBUFFERED=1 \
     OPENBLAS_NUM_THREADS=1 \

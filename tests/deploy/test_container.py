@@ -189,7 +189,10 @@ def test_version_and_data_files(rootfs):
     assert version == f"roadest-can {__version__} (compiled hot path: {n} of {n} modules)"
     code = "from roadest_can import resources; print(resources.dbc_path())"
     dbc = rootfs.run("python3", "-c", code).stdout.strip()
-    assert dbc == "/usr/share/roadest-can/dbc/roadest.dbc"
+    # the wheel's package resources, no ROADEST_CAN_DATA
+    assert dbc.startswith("/opt/roadest-can/lib/") and dbc.endswith(
+        "/roadest_can/data/dbc/roadest.dbc"
+    )
     assert (rootfs.path / "etc/roadest-can/gateway.yaml").is_file()
 
 
