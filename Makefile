@@ -6,7 +6,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 # Debian packages the tests use: can-utils (candump/canplayer/cangen/cansend as real peers),
-# qemu + busybox for the vcan VM, systemd for systemd-analyze (unit verification/security), gcc
+# qemu + busybox for the vcan VM (tools/roadest_vm), systemd for systemd-analyze (unit verification/security), gcc
 # and the Python headers for the mypyc-compiled hot path.
 APT_PACKAGES := can-utils qemu-system-x86 busybox-static systemd gcc python3-dev
 CONTAINER_APT_PACKAGES := podman debootstrap
@@ -85,7 +85,7 @@ fuzz: venv
 	ROADEST_FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) $(PY) -m pytest -q tests/protocol/test_gate_fuzz.py
 
 lint: venv
-	$(VENV)/bin/ruff check roadest_can tests benchmarks setup.py
+	$(VENV)/bin/ruff check roadest_can tools tests benchmarks setup.py
 	$(VENV)/bin/mypy
 
 bench: venv

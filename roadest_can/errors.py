@@ -48,10 +48,6 @@ class BusError(RoadestError):
     """The CAN bus could not be opened or went away."""
 
 
-class VmError(RoadestError):
-    """The test virtual machine could not be prepared or booted."""
-
-
 class InputFileError(RoadestError):
     """An input file (a CAN log) cannot be read: missing, not a log, or malformed at a line.
 

@@ -41,8 +41,10 @@ from roadest_can.gateway.daemon import GatewayDaemon
 from roadest_can.physics.params import load_vehicle_params
 from roadest_can.physics.scenario import load_scenario
 from roadest_can.resources import config_path
-from roadest_can.vm.runner import IN_VM_ENV
-from roadest_can.vm.vcan import native_vcan_problem
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))  # the VM harness (tooling)
+from roadest_vm.runner import IN_VM_ENV  # noqa: E402
+from roadest_vm.vcan import native_vcan_problem  # noqa: E402
 
 log = logging.getLogger("native_vcan_timing")
 

@@ -2,7 +2,7 @@
 
 The ``vcan``-marked tests need a real SocketCAN ``vcan0``: the plugin runs them natively when this
 machine has one, otherwise inside the project's qemu VM, reporting each as passed or failed
-(see :mod:`roadest_can.vm.pytest_plugin`; ``ROADEST_VCAN=auto|native|vm`` forces a route).
+(see :mod:`roadest_vm.pytest_plugin` in ``tools/``; ``ROADEST_VCAN=auto|native|vm`` forces a route).
 
 Every test must clean up after itself, as python-can's suite demands: a test that leaves a CAN
 bus open or a thread running fails (:func:`no_leaked_buses_or_threads`).
@@ -18,7 +18,7 @@ from typing import Any
 import can
 import pytest
 
-pytest_plugins = ["roadest_can.vm.pytest_plugin"]
+pytest_plugins = ["roadest_vm.pytest_plugin"]
 
 #: s; how long a test's threads may take to finish after it returned (a bus link's join, say)
 THREAD_GRACE_S = 2.0

@@ -3,7 +3,7 @@
 No registry is reachable and ``podman run`` is not permitted here, so: the base image is made
 locally (``debootstrap --variant=minbase bookworm``, imported as ``debian:bookworm-slim``; the
 rootfs tarball is cached in ``vm-cache/container/`` and is also the base of the systemd guest's
-root, ``roadest_can/vm/rootfs.py``), the build runs with ``--isolation chroot`` on
+root, ``tools/roadest_vm/rootfs.py``), the build runs with ``--isolation chroot`` on
 the vfs driver in a temporary storage root, and the image is exercised by ``podman create`` +
 ``podman mount`` + ``chroot`` with the image's user and environment.
 """
@@ -29,8 +29,8 @@ import pytest
 from roadest_can import __version__
 from roadest_can.buildinfo import COMPILED_MODULES
 from roadest_can.systemd.status_file import ServiceState, ServiceStatus, write_status
-from roadest_can.vm.cache import cache_dir
-from roadest_can.vm.rootfs import base_tarball
+from roadest_vm.cache import cache_dir
+from roadest_vm.rootfs import base_tarball
 
 pytestmark = pytest.mark.podman
 

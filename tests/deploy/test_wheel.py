@@ -14,8 +14,8 @@ from pathlib import Path
 
 import pytest
 
-from roadest_can.vm import rootfs
-from roadest_can.vm.cache import cache_dir
+from roadest_vm import rootfs
+from roadest_vm.cache import cache_dir
 
 pytestmark = pytest.mark.slow
 

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from roadest_can.vm import guest
+from roadest_vm import guest
 
 
 @pytest.mark.parametrize("shell", ["/bin/sh", "/bin/busybox"])

@@ -6,9 +6,9 @@ import stat
 import subprocess
 from pathlib import Path
 
-from roadest_can.vm import initramfs
-from roadest_can.vm.initramfs import Entry
-from roadest_can.vm.kernel import Kernel
+from roadest_vm import initramfs
+from roadest_vm.initramfs import Entry
+from roadest_vm.kernel import Kernel
 
 BUSYBOX = Path("/bin/busybox")
 

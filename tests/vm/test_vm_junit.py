@@ -7,9 +7,9 @@ import sys
 
 import pytest
 
-from roadest_can.errors import VmError
-from roadest_can.vm import junit
-from roadest_can.vm.junit import Outcome
+from roadest_vm import junit
+from roadest_vm.errors import VmError
+from roadest_vm.junit import Outcome
 
 SAMPLE = """
 import pytest

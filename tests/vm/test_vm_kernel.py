@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from roadest_can.errors import VmError
-from roadest_can.vm import kernel
+from roadest_vm import kernel
+from roadest_vm.errors import VmError
 
 APT_DEPENDS = """linux-image-amd64
   Depends: linux-image-6.1.0-58-amd64

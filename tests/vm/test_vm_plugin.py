@@ -8,12 +8,14 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
-from roadest_can.vm.vcan import native_vcan_problem
+from roadest_vm.vcan import native_vcan_problem
 
-CONFTEST = 'pytest_plugins = ["roadest_can.vm.pytest_plugin"]\n'
+CONFTEST = 'pytest_plugins = ["roadest_vm.pytest_plugin"]\n'
+TOOLS = Path(__file__).resolve().parents[2] / "tools"
 TESTS = """
 import pytest
 
@@ -32,6 +34,7 @@ def run_pytest(tmp_path, *args: str, **env: str) -> subprocess.CompletedProcess[
     (tmp_path / "test_sample.py").write_text(TESTS)
     (tmp_path / "pytest.ini").write_text(INI)
     environ = {k: v for k, v in os.environ.items() if not k.startswith("ROADEST_")}
+    environ["PYTHONPATH"] = str(TOOLS)  # the harness is not installed: tooling, not product
     environ.update(env)
     return subprocess.run(
         [sys.executable, "-m", "pytest", "-p", "no:cacheprovider", *args],

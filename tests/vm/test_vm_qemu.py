@@ -6,9 +6,9 @@ from pathlib import Path
 
 import pytest
 
-from roadest_can.errors import VmError
-from roadest_can.vm import qemu
-from roadest_can.vm.qemu import Accel, VmSpec
+from roadest_vm import qemu
+from roadest_vm.errors import VmError
+from roadest_vm.qemu import Accel, VmSpec
 
 SPEC = VmSpec(Path("/c/vmlinuz"), Path("/c/initramfs.cpio.gz"), Path("/c/runs/1"))
 

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from roadest_can.vm import cache, runner, vcan
+from roadest_vm import cache, runner, vcan
 
 
 def test_guest_env_passes_a_selection_and_marks_the_guest(monkeypatch):

@@ -30,8 +30,8 @@ from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from roadest_can.errors import VmError
-from roadest_can.vm.cache import digest, file_digest
+from roadest_vm.cache import digest, file_digest
+from roadest_vm.errors import VmError
 
 log = logging.getLogger(__name__)
 

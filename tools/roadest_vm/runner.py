@@ -20,10 +20,10 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from roadest_can.errors import VmError
-from roadest_can.vm import cache as vm_cache
-from roadest_can.vm import guest, initramfs, kernel, qemu, rootfs
-from roadest_can.vm.qemu import Accel
+from roadest_vm import cache as vm_cache
+from roadest_vm import guest, initramfs, kernel, qemu, rootfs
+from roadest_vm.errors import VmError
+from roadest_vm.qemu import Accel
 
 log = logging.getLogger(__name__)
 

@@ -12,7 +12,7 @@ the selected ``vcan`` items are routed:
   lack of vcan; a test that skips itself inside the VM fails instead when ``CI=true``.
 
 The ``systemd``-marked tests (``tests/systemd``, ``make test-systemd``) always run in the systemd
-guest (:mod:`roadest_can.vm.rootfs`): the same proxies, one boot for all of them, the inner
+guest (:mod:`roadest_vm.rootfs`): the same proxies, one boot for all of them, the inner
 pytest run by the guest's own Python as root once systemd has reached ``multi-user.target``.
 Inside that guest (``ROADEST_GUEST=systemd``) they run as they are.
 """
@@ -27,9 +27,9 @@ from pathlib import Path
 
 import pytest
 
-from roadest_can.errors import VmError
-from roadest_can.vm import junit, rootfs
-from roadest_can.vm.runner import (
+from roadest_vm import junit, rootfs
+from roadest_vm.errors import VmError
+from roadest_vm.runner import (
     GUEST_KIND_ENV,
     IN_VM_ENV,
     VmRun,
@@ -39,7 +39,7 @@ from roadest_can.vm.runner import (
     run_in_vm,
     tail,
 )
-from roadest_can.vm.vcan import native_vcan_problem
+from roadest_vm.vcan import native_vcan_problem
 
 MARK = "vcan"
 SYSTEMD_MARK = "systemd"

@@ -13,10 +13,10 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
-from roadest_can.errors import VmError
-from roadest_can.vm.cache import digest, file_digest
-from roadest_can.vm.guest import INIT_SCRIPT
-from roadest_can.vm.kernel import Kernel
+from roadest_vm.cache import digest, file_digest
+from roadest_vm.errors import VmError
+from roadest_vm.guest import INIT_SCRIPT
+from roadest_vm.kernel import Kernel
 
 BUSYBOX = Path("/bin/busybox")
 #: busybox applets the init script calls

@@ -4,7 +4,7 @@ Two kinds of guest share one initramfs, chosen by ``roadest.mode=`` on the kerne
 
 * ``vcan`` (default): the host's own root, and PID 1 runs the command itself (below);
 * ``systemd``: the root is the systemd guest's layers (tags ``hostroot`` and ``project``, see
-  :mod:`roadest_can.vm.rootfs`) with the checkout shared read-only at its host path (tag
+  :mod:`roadest_vm.rootfs`) with the checkout shared read-only at its host path (tag
   ``repo``); PID 1 brings up the vcans, adds :data:`RUNNER_UNIT` and ``switch_root``s into
   systemd, which boots to ``multi-user.target`` and then runs the command from that unit.
 
@@ -67,7 +67,7 @@ systemctl poweroff --force --force
 """
 
 INIT_SCRIPT = f"""#!/bin/sh
-# PID 1 of the roadest-can test VM (written by roadest_can/vm/guest.py).
+# PID 1 of the roadest-can test VM (written by tools/roadest_vm/guest.py).
 export PATH=/bin
 uptime() {{ read -r up _ < /proc/uptime; echo "$up"; }}
 leave() {{

@@ -19,7 +19,7 @@ Layers, one module each:
 * :mod:`.pytest_plugin` the pytest hooks that route ``vcan`` tests natively or into the VM.
 """
 
-from roadest_can.vm.runner import VmImage, VmRun, build_image, run_in_vm
-from roadest_can.vm.vcan import native_vcan_problem
+from roadest_vm.runner import VmImage, VmRun, build_image, run_in_vm
+from roadest_vm.vcan import native_vcan_problem
 
 __all__ = ["VmImage", "VmRun", "build_image", "native_vcan_problem", "run_in_vm"]

@@ -19,8 +19,8 @@ from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
-from roadest_can.errors import VmError
-from roadest_can.vm.cache import digest
+from roadest_vm.cache import digest
+from roadest_vm.errors import VmError
 
 log = logging.getLogger(__name__)
 

@@ -14,7 +14,7 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from roadest_can.errors import VmError
+from roadest_vm.errors import VmError
 
 ACCEL_ENV = "ROADEST_VM_ACCEL"
 QEMU = "qemu-system-x86_64"

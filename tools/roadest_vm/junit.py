@@ -11,7 +11,7 @@ import re
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 
-from roadest_can.errors import VmError
+from roadest_vm.errors import VmError
 
 
 class Outcome(enum.Enum):
