@@ -24,7 +24,11 @@ def test_cleans_up():
 """
 
 
-def test_leaked_buses_and_threads_fail_the_test(pytester: pytest.Pytester) -> None:
+def test_leaked_buses_and_threads_fail_the_test(
+    pytester: pytest.Pytester, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # the root conftest loads the VM harness's plugin, which is tooling in tools/, not installed
+    monkeypatch.setenv("PYTHONPATH", str(Path(__file__).resolve().parents[1] / "tools"))
     pytester.makeconftest((Path(__file__).parent / "conftest.py").read_text())
     pytester.makepyfile(test_leaky=LEAKY_TESTS)
     result = pytester.runpytest_subprocess("-p", "no:cacheprovider")
