@@ -1,10 +1,10 @@
-"""``python tools/roadest-vm`` (or ``python -m roadest_vm`` with ``tools/`` on the path): the VM.
+"""``.venv/bin/python tools/roadest-vm`` (the venv's Python: it builds the wheel): the VM.
 
 ``roadest-vm build`` downloads the Debian kernel and builds the initramfs into the cache (the test
 harness does the same on demand); ``roadest-vm run -- CMD...`` boots the VM, runs CMD in
 the current directory on the host's own tree with vcan0 and vcan1 up, and exits with CMD's
-status, e.g. ``tools/roadest-vm run -- candump -n 1 vcan0`` or
-``tools/roadest-vm run -- .venv/bin/python -m pytest -m vcan``. ``--systemd`` boots the
+status, e.g. ``.venv/bin/python tools/roadest-vm run -- candump -n 1 vcan0`` or
+``... run -- .venv/bin/python -m pytest -m vcan``. ``--systemd`` boots the
 systemd guest instead (the project from its wheel, systemd as PID 1; run from the checkout).
 ``ROADEST_VM_ACCEL=kvm|tcg`` forces the accelerator, ``ROADEST_VM_CACHE`` the cache.
 """
