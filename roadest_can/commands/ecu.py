@@ -1,8 +1,15 @@
-"""``roadest-can ecu``: the virtual ECU (simulated wheel) on a bus in real time, or into a log."""
+"""``roadest-can ecu``: the virtual ECU (simulated wheel) on a bus in real time, or into a log.
+
+A scenario with ``kind: car`` (``configs/scenarios/car_*.yaml``) runs the four-wheel car of
+:mod:`roadest_can.carsim` instead: ``--vehicle`` is then a vehicle profile (a name in
+``configs/vehicles/`` or a path; default the scenario's ``vehicle``) and the frames are the car's
+own (its DBC's layout, its foreign traffic) plus the simulator's truth.
+"""
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import logging
 import signal
 import threading
@@ -17,6 +24,8 @@ from roadest_can.argtypes import (
     seed,
     timestamp_s,
 )
+from roadest_can.carsim.scenario import is_car_scenario, load_car_scenario
+from roadest_can.carsim.traffic import generate as car_generate
 from roadest_can.ecu.faults import FaultConfig, FaultInjector
 from roadest_can.ecu.player import play_realtime, write_log
 from roadest_can.ecu.traffic import TrafficConfig, generate
@@ -24,6 +33,7 @@ from roadest_can.errors import BusError, ConfigError, UsageError
 from roadest_can.outfile import check_outputs
 from roadest_can.physics.params import load_vehicle_params
 from roadest_can.physics.scenario import load_scenario
+from roadest_can.vehicle.profile import load_vehicle_profile, vehicle_profile_path
 
 log = logging.getLogger(__name__)
 
@@ -36,7 +46,11 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--scenario", default="paper", help="scenario name or YAML path")
     parser.add_argument("--bus", default="socketcan:vcan0", help="INTERFACE:CHANNEL (real time)")
     parser.add_argument("--log", metavar="OUT.log", help="write a candump -L log instead, fast")
-    parser.add_argument("--vehicle", help="vehicle parameter YAML (default configs/vehicle.yaml)")
+    parser.add_argument(
+        "--vehicle",
+        help="vehicle parameter YAML (default configs/vehicle.yaml); for a car scenario a vehicle "
+        "profile name or path (default: the scenario's)",
+    )
     parser.add_argument(
         "--rate", type=positive_float, metavar="HZ", help="input frame rate (lower it)"
     )
@@ -76,7 +90,58 @@ def _split_bus(spec: str) -> tuple[str, str]:
 MAX_INPUT_RATE_HZ = 10_000.0
 
 
+def _open_bus(spec: str, interface: str, channel: str) -> can.BusABC:
+    try:
+        return can.Bus(interface=interface, channel=channel)
+    except (can.CanError, OSError, ValueError) as exc:
+        raise BusError(f"cannot open {spec}: {exc}") from None
+
+
+#: one-wheel options a car run does not take (its faults are the scenario's sensor quirks)
+_ONE_WHEEL_ONLY = ("rate", "noise_variance", "freeze_omega")
+_ONE_WHEEL_FAULTS = ("drop", "corrupt_crc", "skip_counter", "repeat_counter", "foreign_load")
+
+
+def run_car(args: argparse.Namespace) -> int:
+    """The four-wheel car of a ``kind: car`` scenario, into a log or onto a bus in real time."""
+    for key in _ONE_WHEEL_ONLY + _ONE_WHEEL_FAULTS:
+        value = getattr(args, key)
+        if value not in (None, 0.0):
+            flag = "--" + key.replace("_", "-")
+            raise ConfigError(args.scenario, flag, "a one-wheel option: a car scenario has none")
+    scenario = load_car_scenario(args.scenario)
+    if args.seed is not None:
+        scenario = dataclasses.replace(scenario, seed=args.seed)
+    profile_path = vehicle_profile_path(args.vehicle or scenario.vehicle)
+    profile = load_vehicle_profile(profile_path)
+    if args.log:
+        inputs = [("--scenario", scenario.source), ("--vehicle", str(profile_path))]
+        check_outputs([("--log", args.log)], inputs)
+    interface, channel = _split_bus(args.bus)
+    out_channel = args.channel or channel
+    frames = car_generate(scenario, profile, start_time_s=args.start_time, channel=out_channel)
+    if args.log:
+        count = write_log(frames, args.log, out_channel)
+        log.info("wrote %d frames of %s (%s) to %s", count, scenario.name, profile.name, args.log)
+        return 0
+    playlist = list(frames)  # simulate first, then play (see run()); then open the bus
+    bus = _open_bus(args.bus, interface, channel)
+    stop = threading.Event()
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    signal.signal(signal.SIGINT, lambda *_: stop.set())
+    try:
+        log.info("virtual car ECU playing %s (%s) on %s (%.1f s, %d frames)", scenario.name,
+                 profile.name, args.bus, scenario.duration_s, len(playlist))  # fmt: skip
+        counts = play_realtime(playlist, bus, stop, max_late_s=args.max_late)
+    finally:
+        bus.shutdown()
+    log.info("virtual car ECU done: %s", counts)
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
+    if is_car_scenario(args.scenario):
+        return run_car(args)
     if args.rate is not None and args.rate > MAX_INPUT_RATE_HZ:
         raise UsageError("--rate", f"must be at most {MAX_INPUT_RATE_HZ:g} Hz, got {args.rate:g}")
     scenario = load_scenario(args.scenario)
@@ -118,10 +183,7 @@ def run(args: argparse.Namespace) -> int:
         log.info("wrote %d frames of %s to %s (faults: %s)", count, scenario.name, args.log,
                  injector.counts)  # fmt: skip
         return 0
-    try:
-        bus = can.Bus(interface=interface, channel=channel)
-    except (can.CanError, OSError, ValueError) as exc:
-        raise BusError(f"cannot open {args.bus}: {exc}") from None
+    bus = _open_bus(args.bus, interface, channel)
     # Simulate first, then play: the plant must not have to keep real time itself (in an emulated
     # VM it cannot), and the frames' times must be the simulated ones.
     playlist = list(frames)

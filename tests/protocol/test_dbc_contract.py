@@ -38,6 +38,21 @@ EXPECTED = {
         10,
         {"road_class", "confidence", "theta_age", "tyre_force", "slip_driven"},
     ),
+    "SimTruthCar": (
+        0x7F1,
+        "ECU",
+        10,
+        {
+            "road_class",
+            "theta_front",
+            "theta_rear",
+            "v_fine",
+            "abs_active",
+            "tcs_active",
+            "braking",
+        },
+    ),  # fmt: skip
+    "SimTruthTyre": (0x7F2, "ECU", 10, {"mu_used", "slip_fl", "slip_fr", "slip_rl", "slip_rr"}),
 }
 
 
