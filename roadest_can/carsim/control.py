@@ -16,8 +16,9 @@ and, a simplification, the true body speed as the ABS reference speed.
   at ``dump_bar_s``; once the slip is back above ``-reapply_slip`` it builds again at
   ``reapply_bar_s`` up to the master pressure.
 - **Traction control**: the largest driven-wheel slip above ``target_slip`` lowers a drive force
-  limit at ``gain * (slip - target)`` N/s (below it, the limit recovers at the same law); the
-  limit is lifted once the driver asks for less.
+  limit at ``gain * (slip - target)`` N/s (below it, the limit recovers at ``recover_fraction``
+  of that law); the engine's force is cut to the limit at once (spark retard), and the limit is
+  lifted once the engine gives less than it.
 """
 
 from __future__ import annotations
@@ -115,9 +116,10 @@ class Controllers:
         want_n = 0.0 if coasting else max(pedal_n, 0.0)
         want_n = min(want_n, act.max_drive_force_n, act.max_power_w / max(v_m_s, 1.0))
         slips = [slip(w, v_m_s) for w in wheel_speed_m_s]
-        tcs_active = self._traction(want_n, slips, dt)
-        want_n = min(want_n, self.tcs_limit_n)
         self.force_n += (want_n - self.force_n) * (1.0 - math.exp(-dt / act.engine_lag_s))
+        # traction control cuts the engine's force at once (spark retard, not the throttle)
+        tcs_active = self._traction(self.force_n, slips, dt)
+        self.force_n = min(self.force_n, self.tcs_limit_n)
         per_wheel_n = self.force_n / self.n_driven
         drive = [
             per_wheel_n * r if d else 0.0 for r, d in zip(self.r_nom, self.driven, strict=True)
@@ -164,7 +166,8 @@ class Controllers:
             if excess <= 0:
                 return False
             self.tcs_limit_n = self.force_n
-        self.tcs_limit_n = max(0.0, self.tcs_limit_n - cfg.gain_n_s * excess * dt)
+        rate = cfg.gain_n_s * excess if excess > 0 else cfg.recover_fraction * cfg.gain_n_s * excess
+        self.tcs_limit_n = max(0.0, self.tcs_limit_n - rate * dt)
         if self.tcs_limit_n >= want_n:
             self.tcs_limit_n = math.inf
             return False

@@ -216,11 +216,14 @@ class AbsConfig:
 class TcsConfig:
     enabled: bool = True
     target_slip: float = 0.08  #: driven-wheel slip the traction control holds at most
-    gain_n_s: float = 150000.0  #: N/s per unit slip, rate of the drive force limit
+    gain_n_s: float = 60000.0  #: N/s per unit slip, rate of the drive force limit
+    recover_fraction: float = 0.25  #: the limit rises this much slower than it falls
 
     def __post_init__(self) -> None:
-        if not 0 < self.target_slip < 1 or self.gain_n_s <= 0:
-            raise ConfigError("scenario", "tcs", "need 0 < target_slip < 1, gain_n_s > 0")
+        if not 0 < self.target_slip < 1 or self.gain_n_s <= 0 or not 0 < self.recover_fraction:
+            raise ConfigError(
+                "scenario", "tcs", "need 0 < target_slip < 1, gain_n_s > 0, recover_fraction > 0"
+            )
 
 
 @dataclass(frozen=True)
