@@ -57,3 +57,133 @@ class ThetaScorer:
         duration = pairs[-1][0] - pairs[0][0]
         rms = (ise / duration) ** 0.5 if duration > 0 else float("nan")
         return Score(len(pairs), ise, rms, abs(pairs[-1][1]), duration)
+
+
+# ---- the car figures (issue 16): road class, false alarms, missed low friction, delay, v_est
+
+#: s, an estimate stands until the next one, but never longer than this (a silent gateway is not
+#: scored as if its last estimate held)
+MAX_HOLD_S = 0.5
+
+
+@dataclass(frozen=True)
+class CarTruth:
+    """The simulator's truth at one instant (``SimTruthCar`` and ``SimTruthTyre``)."""
+
+    road_class: int  #: RoadClass value under the front axle
+    v_m_s: float
+    excited: bool
+
+
+@dataclass(frozen=True)
+class CarEstimate:
+    """One RoadEstimate: its status, road class (``road_class`` signal, else from mu_max)."""
+
+    ok: bool
+    road_class: int
+    v_m_s: float
+
+
+@dataclass(frozen=True)
+class CarScore:
+    """The figures of a car run (time in seconds, weighted by how long each estimate stood)."""
+
+    scored_s: float  #: time covered by estimates with a truth before them
+    ok_s: float  #: of which with status OK
+    class_accuracy_ok: float  #: fraction of ``ok_s`` with the true class (NaN if no OK time)
+    within_one_class_ok: float  #: fraction of ``ok_s`` at most one class off
+    false_low_friction_s: float  #: dry road, status OK, a lower-friction class claimed
+    low_friction_excited_s: float  #: time on a low-friction road (not DRY) while excited
+    missed_low_friction_s: float  #: of that, time without an OK low-friction claim
+    change_delays_s: tuple[float | None, ...]  #: per change of the true class; None: never
+    v_est_rel_rms: float  #: RMS of (v_est - v)/v while v > 1 m/s
+
+    @property
+    def worst_delay_s(self) -> float | None:
+        if not self.change_delays_s or any(d is None for d in self.change_delays_s):
+            return None
+        return max(d for d in self.change_delays_s if d is not None)
+
+
+@dataclass
+class CarScorer:
+    """Collects (t, truth) and (t, estimate) samples; order of arrival does not matter."""
+
+    dry_class: int = 0  #: RoadClass.DRY.value
+    truth: list[tuple[float, CarTruth]] = field(default_factory=list)
+    estimates: list[tuple[float, CarEstimate]] = field(default_factory=list)
+
+    def add_truth(self, t_s: float, truth: CarTruth) -> None:
+        self.truth.append((t_s, truth))
+
+    def add_estimate(self, t_s: float, estimate: CarEstimate) -> None:
+        self.estimates.append((t_s, estimate))
+
+    def score(self, from_s: float | None = None, until_s: float | None = None) -> CarScore:
+        truth = sorted(self.truth, key=lambda p: p[0])
+        est = sorted(
+            (p for p in self.estimates
+             if (from_s is None or p[0] >= from_s) and (until_s is None or p[0] <= until_s)),
+            key=lambda p: p[0],
+        )  # fmt: skip
+        times = [t for t, _ in truth]
+        scored = ok_s = right = within = false_low = low_exc = missed = 0.0
+        v_err2 = v_time = 0.0
+        for k, (t, e) in enumerate(est):
+            i = bisect.bisect_right(times, t) - 1
+            if i < 0 or k + 1 >= len(est):
+                continue
+            w = min(est[k + 1][0] - t, MAX_HOLD_S)
+            tr = truth[i][1]
+            scored += w
+            if e.ok:
+                ok_s += w
+                right += w * (e.road_class == tr.road_class)
+                within += w * (abs(e.road_class - tr.road_class) <= 1)
+                if tr.road_class == self.dry_class and e.road_class != self.dry_class:
+                    false_low += w
+            if tr.road_class != self.dry_class and tr.excited:
+                low_exc += w
+                if not (e.ok and e.road_class != self.dry_class):
+                    missed += w
+            if tr.v_m_s > 1.0:
+                v_err2 += w * ((e.v_m_s - tr.v_m_s) / tr.v_m_s) ** 2
+                v_time += w
+        return CarScore(
+            scored_s=scored,
+            ok_s=ok_s,
+            class_accuracy_ok=right / ok_s if ok_s > 0 else float("nan"),
+            within_one_class_ok=within / ok_s if ok_s > 0 else float("nan"),
+            false_low_friction_s=false_low,
+            low_friction_excited_s=low_exc,
+            missed_low_friction_s=missed,
+            change_delays_s=self._delays(truth, est),
+            v_est_rel_rms=(v_err2 / v_time) ** 0.5 if v_time > 0 else float("nan"),
+        )
+
+    @staticmethod
+    def _delays(
+        truth: list[tuple[float, CarTruth]], est: list[tuple[float, CarEstimate]]
+    ) -> tuple[float | None, ...]:
+        """Per change of the true class: time until an OK estimate first gives the new class
+        (before the class changes again; None if it never does)."""
+        if not truth or not est:
+            return ()
+        changes = [
+            (truth[k][0], truth[k][1].road_class)
+            for k in range(1, len(truth))
+            if truth[k][1].road_class != truth[k - 1][1].road_class
+        ]
+        est_times = [t for t, _ in est]
+        delays: list[float | None] = []
+        for n, (t_change, cls) in enumerate(changes):
+            end = changes[n + 1][0] if n + 1 < len(changes) else est[-1][0]
+            found = None
+            for t, e in est[bisect.bisect_left(est_times, t_change) :]:
+                if t > end:
+                    break
+                if e.ok and e.road_class == cls:
+                    found = t - t_change
+                    break
+            delays.append(found)
+        return tuple(delays)

@@ -179,4 +179,5 @@ class CarFrames:
         return self._truth(SIM_TRUTH_TYRE_ID, {
             "mu_used": min(mu, 2.0) if mu == mu else 0.0,
             "slip_fl": slips[0], "slip_fr": slips[1], "slip_rl": slips[2], "slip_rr": slips[3],
+            "excited": int(self.run.excited(snap)),
         })  # fmt: skip

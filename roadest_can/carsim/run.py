@@ -22,6 +22,7 @@ from roadest_can.vehicle.road_class import RoadClass, classify_theta
 
 PLANT_STEP_S = 5e-4  #: s (tests/carsim/test_plant.py: accuracy against Radau)
 STEPS_PER_CONTROL = round(CONTROL_PERIOD_S / PLANT_STEP_S)
+EXCITED_MU_FRACTION = 0.5  #: friction used / peak friction that counts as excited
 RADIUS_ERROR_SPREAD = 0.01  #: +- fraction, when the scenario does not give the radius errors
 
 
@@ -126,6 +127,16 @@ class CarRun:
         if snap.actuation.pedal_braking:  # braking: every wheel is excited
             fx, fn = sum(snap.tyre_force_n), sum(snap.normal_load_n)
         return abs(fx) / fn if fn > 0 else math.nan
+
+    def excited(self, snap: Snapshot) -> bool:
+        """The truth's excitation: ABS or TCS acting, or the tyres using at least
+        :data:`EXCITED_MU_FRACTION` of the peak friction mu_s/theta under the driven axle."""
+        a = snap.actuation
+        if a.abs_active or a.tcs_active:
+            return True
+        theta = snap.theta_front if self.params.driven[0] else snap.theta_rear
+        mu = self.mu_used(snap)
+        return mu == mu and mu >= EXCITED_MU_FRACTION * self.profile.mu_max(theta)
 
 
 assert N_WHEELS == len(WHEELS)

@@ -9,6 +9,13 @@ and the gateway run. Theta is scored with :class:`roadest_can.scoring.ThetaScore
 the truth was on the bus; both kinds of frame are timed by their receive (or log) timestamps, so
 the gateway's latency counts as error. Prints one summary line; ``--json OUT`` also writes the
 numbers (and the last EstimatorStatus counters).
+
+When the four-wheel virtual ECU's truth is there too (``SimTruthCar`` 0x7F1, ``SimTruthTyre``
+0x7F2), a second line gives the car figures of :class:`roadest_can.scoring.CarScorer`: road-class
+accuracy while OK, seconds of false low-friction claims on a dry road, seconds of missed low
+friction while excited, the delay from each change of the true class to the new class, and the
+relative RMS of ``v_est``. The estimate's class is its ``road_class`` signal where the DBC has one,
+else the class of its ``mu_max`` (:func:`roadest_can.vehicle.road_class.classify_mu`).
 """
 
 from __future__ import annotations
@@ -33,14 +40,19 @@ from roadest_can.errors import BusError, ConfigError, FrameError, InputFileError
 from roadest_can.outfile import AtomicFile, check_outputs
 from roadest_can.protocol.codec import STATUS_COUNT_MODULUS, decode_frame
 from roadest_can.protocol.status import Status
-from roadest_can.scoring import Score, ThetaScorer
+from roadest_can.scoring import CarEstimate, CarScore, CarScorer, CarTruth, Score, ThetaScorer
+from roadest_can.vehicle.road_class import classify_mu
 
 log = logging.getLogger(__name__)
 
 SIM_TRUTH_ID = 0x7F0
+SIM_TRUTH_CAR_ID = 0x7F1
+SIM_TRUTH_TYRE_ID = 0x7F2
 ROAD_ESTIMATE_ID = 0x300
 ESTIMATOR_STATUS_ID = 0x301
-SCORED_IDS = (SIM_TRUTH_ID, ROAD_ESTIMATE_ID, ESTIMATOR_STATUS_ID)
+SCORED_IDS = (
+    SIM_TRUTH_ID, SIM_TRUTH_CAR_ID, SIM_TRUTH_TYRE_ID, ROAD_ESTIMATE_ID, ESTIMATOR_STATUS_ID,
+)  # fmt: skip
 COUNTER_MODULUS = 16  #: the E2E Profile 2 counter of our frames
 
 
@@ -49,6 +61,9 @@ class ScoreCollector:
     """Decodes the scored frames into a :class:`ThetaScorer`; counts what it could not decode."""
 
     scorer: ThetaScorer = field(default_factory=ThetaScorer)
+    car: CarScorer = field(default_factory=CarScorer)
+    car_truth_frames: int = 0
+    excited: bool = False  #: the last SimTruthTyre's flag
     truth_frames: int = 0
     estimate_frames: int = 0
     status_frames: int = 0
@@ -83,6 +98,12 @@ class ScoreCollector:
             if self.first_truth_s is None:
                 self.first_truth_s = t_s
             self.last_truth_s = t_s if self.last_truth_s is None else max(self.last_truth_s, t_s)
+        elif name == "SimTruthTyre":
+            self.excited = bool(values["excited"])
+        elif name == "SimTruthCar":
+            self.car_truth_frames += 1
+            truth = CarTruth(int(values["road_class"]), values["v_fine"], self.excited)
+            self.car.add_truth(t_s, truth)
         elif name == "RoadEstimate":
             self.estimate_frames += 1
             self._estimate_times.append(t_s)
@@ -91,7 +112,15 @@ class ScoreCollector:
             if self._estimate_counter is not None:
                 self.estimates_lost += (counter - self._estimate_counter - 1) % COUNTER_MODULUS
             self._estimate_counter = counter
-            self.estimate_status[Status(int(values["status"])).name] += 1
+            status = Status(int(values["status"]))
+            self.estimate_status[status.name] += 1
+            if "road_class" in values:
+                road_class = int(values["road_class"])
+            else:
+                road_class = classify_mu(values["mu_max"]).value
+            self.car.add_estimate(
+                t_s, CarEstimate(status is Status.OK, road_class, values["v_est"])
+            )
         else:
             self.status_frames += 1
             self.last_status = {k: float(v) for k, v in values.items() if k != "crc"}
@@ -126,8 +155,15 @@ class ScoreCollector:
             "skipped": sum((b - a) % STATUS_COUNT_MODULUS for a, b in itertools.pairwise(counts)),
         }
 
+    def car_score(self) -> CarScore | None:
+        """The car figures, when the four-wheel ECU's truth was seen."""
+        if not self.car_truth_frames:
+            return None
+        return self.car.score(self.first_truth_s, self.last_truth_s)
+
     def report(self, source: str) -> dict[str, Any]:
         score = self.score()
+        car = self.car_score()
         return {
             "source": source,
             "score": {k: (v if math.isfinite(v) else None) for k, v in asdict(score).items()},
@@ -140,6 +176,9 @@ class ScoreCollector:
             "estimates_skipped_by_gateway": self.estimates_skipped(),
             "estimates_lost": self.estimates_lost,
             "output_accounting": self.output_accounting(),
+            "car": None
+            if car is None
+            else _finite({**asdict(car), "worst_delay_s": car.worst_delay_s}),
             "truth_span_s": (
                 self.last_truth_s - self.first_truth_s
                 if self.first_truth_s is not None and self.last_truth_s is not None
@@ -183,6 +222,8 @@ def run(args: argparse.Namespace) -> int:
         source = args.bus
     report = collector.report(source)
     print(summary_line(report))
+    if report["car"] is not None:
+        print(car_summary_line(report["car"]))
     if args.json:
         with AtomicFile(args.json) as out:
             out.file.write(json.dumps(report, indent=1) + "\n")
@@ -246,6 +287,29 @@ def listen(
                 last_truth_at = time.monotonic()
     finally:
         bus.shutdown()
+
+
+def _finite(values: dict[str, Any]) -> dict[str, Any]:
+    """NaN as None (JSON has no NaN)."""
+    return {
+        k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in values.items()
+    }
+
+
+def car_summary_line(car: dict[str, Any]) -> str:
+    def pct(value: float | None) -> str:
+        return "n/a" if value is None else f"{100.0 * value:.1f} %"
+
+    delays = car["change_delays_s"]
+    delay_text = ", ".join("never" if d is None else f"{d:.2f}" for d in delays) or "no change"
+    return (
+        f"car: road class right {pct(car['class_accuracy_ok'])} of {car['ok_s']:.1f} s OK "
+        f"(within one class {pct(car['within_one_class_ok'])}; {car['scored_s']:.1f} s scored); "
+        f"false low friction on dry {car['false_low_friction_s']:.2f} s; missed low friction "
+        f"{car['missed_low_friction_s']:.2f} s of {car['low_friction_excited_s']:.2f} s excited; "
+        f"delay to the new class [{delay_text}] s; v_est relative RMS "
+        f"{pct(car['v_est_rel_rms'])}"
+    )
 
 
 def summary_line(report: dict[str, Any]) -> str:

@@ -52,7 +52,12 @@ EXPECTED = {
             "braking",
         },
     ),  # fmt: skip
-    "SimTruthTyre": (0x7F2, "ECU", 10, {"mu_used", "slip_fl", "slip_fr", "slip_rl", "slip_rr"}),
+    "SimTruthTyre": (
+        0x7F2,
+        "ECU",
+        10,
+        {"mu_used", "slip_fl", "slip_fr", "slip_rl", "slip_rr", "excited"},
+    ),
 }
 
 
