@@ -14,13 +14,15 @@ When the four-wheel virtual ECU's truth is there too (``SimTruthCar`` 0x7F1, ``S
 0x7F2), a second line gives the car figures of :class:`roadest_can.scoring.CarScorer`: road-class
 accuracy while OK, seconds of false low-friction claims on a dry road, seconds of missed low
 friction while excited, the delay from each change of the true class to the new class, and the
-relative RMS of ``v_est``. The estimate's class is its ``road_class`` signal where the DBC has one,
-else the class of its ``mu_max`` (:func:`roadest_can.vehicle.road_class.classify_mu`).
+relative RMS of ``v_est``. The estimate's class is the ``road_class`` of the vehicle estimator's
+``RoadCondition`` frame (0x302) sent with it, where there is one, else the class of its ``mu_max``
+(:func:`roadest_can.vehicle.road_class.classify_mu`).
 """
 
 from __future__ import annotations
 
 import argparse
+import bisect
 import itertools
 import json
 import logging
@@ -50,10 +52,15 @@ SIM_TRUTH_CAR_ID = 0x7F1
 SIM_TRUTH_TYRE_ID = 0x7F2
 ROAD_ESTIMATE_ID = 0x300
 ESTIMATOR_STATUS_ID = 0x301
+ROAD_CONDITION_ID = 0x302
 SCORED_IDS = (
     SIM_TRUTH_ID, SIM_TRUTH_CAR_ID, SIM_TRUTH_TYRE_ID, ROAD_ESTIMATE_ID, ESTIMATOR_STATUS_ID,
+    ROAD_CONDITION_ID,
 )  # fmt: skip
 COUNTER_MODULUS = 16  #: the E2E Profile 2 counter of our frames
+#: s, a RoadCondition frame belongs to the RoadEstimate within this of it (both are sent each
+#: 10 ms output tick)
+PAIR_WINDOW_S = 0.004
 
 
 @dataclass
@@ -64,6 +71,10 @@ class ScoreCollector:
     car: CarScorer = field(default_factory=CarScorer)
     car_truth_frames: int = 0
     excited: bool = False  #: the last SimTruthTyre's flag
+    #: (t, status OK, class of mu_max, v_est) per RoadEstimate
+    car_estimates: list[tuple[float, bool, int, float]] = field(default_factory=list)
+    #: (t, road_class) per RoadCondition (the vehicle estimator's class)
+    conditions: list[tuple[float, int]] = field(default_factory=list)
     truth_frames: int = 0
     estimate_frames: int = 0
     status_frames: int = 0
@@ -114,13 +125,10 @@ class ScoreCollector:
             self._estimate_counter = counter
             status = Status(int(values["status"]))
             self.estimate_status[status.name] += 1
-            if "road_class" in values:
-                road_class = int(values["road_class"])
-            else:
-                road_class = classify_mu(values["mu_max"]).value
-            self.car.add_estimate(
-                t_s, CarEstimate(status is Status.OK, road_class, values["v_est"])
-            )
+            mu_class = classify_mu(values["mu_max"]).value
+            self.car_estimates.append((t_s, status is Status.OK, mu_class, values["v_est"]))
+        elif name == "RoadCondition":
+            self.conditions.append((t_s, int(values["road_class"])))
         else:
             self.status_frames += 1
             self.last_status = {k: float(v) for k, v in values.items() if k != "crc"}
@@ -159,6 +167,15 @@ class ScoreCollector:
         """The car figures, when the four-wheel ECU's truth was seen."""
         if not self.car_truth_frames:
             return None
+        self.car.estimates.clear()
+        conditions = sorted(self.conditions)
+        times = [t for t, _ in conditions]
+        for t, ok, mu_class, v_est in self.car_estimates:
+            road_class = mu_class
+            i = bisect.bisect_left(times, t - PAIR_WINDOW_S)
+            if i < len(times) and times[i] <= t + PAIR_WINDOW_S:
+                road_class = conditions[i][1]
+            self.car.add_estimate(t, CarEstimate(ok, road_class, v_est))
         return self.car.score(self.first_truth_s, self.last_truth_s)
 
     def report(self, source: str) -> dict[str, Any]:

@@ -109,3 +109,23 @@ def test_score_command_on_an_ecu_log_with_estimates(
     assert car["low_friction_excited_s"] > 1.0  # braking on ice: ABS
     assert car["missed_low_friction_s"] == pytest.approx(0.3, abs=0.02)
     assert len([f for f in iter_log(log) if f.arbitration_id == 0x300]) == len(estimates)
+
+
+def test_road_condition_class_pairs_with_its_estimate() -> None:
+    """The vehicle estimator's RoadCondition (0x302) class wins over mu_max's when it was sent
+    with the RoadEstimate (same tick); without one the class comes from mu_max."""
+    from roadest_can.commands.score import ScoreCollector
+
+    collector = ScoreCollector()
+    for k in range(10):
+        t = 0.01 * k
+        collector.car.add_truth(t, CarTruth(SNOW, 10.0, True))
+        collector.car_estimates.append((t + 0.001, True, DRY, 10.0))
+        if k >= 5:  # RoadCondition frames from 0.05 s on, 1 ms after their RoadEstimate
+            collector.conditions.append((t + 0.002, SNOW))
+    collector.car_truth_frames = 10
+    score = collector.car_score()
+    assert score is not None
+    # 0.05-0.09 s right; the last estimate (0.091 s) has no interval after it
+    assert score.class_accuracy_ok == pytest.approx(4 / 9)
+    assert score.change_delays_s == ()
