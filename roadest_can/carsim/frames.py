@@ -10,12 +10,16 @@ cantools, so the scale, offset, bit layout and rounding are the DBC's):
   the Toyota checksum (real frames have it though the DBC does not name it);
 - ``BRAKE_MODULE`` 0x226: ``BRAKE_PRESSED`` and ``BRAKE_PRESSURE`` (master cylinder, 1 bar per
   count: the scale is this simulator's choice, the signal map's calibration gain converts);
-- ``SPEED`` 0xB4: the mean of the four wheel speeds, km/h, with its Toyota checksum;
+- ``SPEED`` 0xB4: the mean of the wheel speeds (of those without a fault), km/h, with its Toyota
+  checksum;
 - ``ENG2F41`` 0x77 (where the scenario says the car has it): ``FDRV`` drive force at the wheels, N
   (2 N, signed), with ``drive_force_error``; Toyota checksum in the last byte.
 
 The truth comes from ``dbc/roadest.dbc``: ``SimTruth`` 0x7F0 (theta under the front axle, v,
 z of the front-left tyre), ``SimTruthCar`` 0x7F1 and ``SimTruthTyre`` 0x7F2, E2E protected.
+
+Faults (the scenario's ``faults``) act here: a wheel's fault bit with its speed 0, a frozen wheel
+speed, a stuck brake switch, an accelerometer offset, a message not sent (:meth:`dropped`).
 """
 
 from __future__ import annotations
@@ -28,7 +32,7 @@ from cantools.database import Database
 from cantools.database.can.message import Message
 
 from roadest_can.carsim.run import CarRun, Snapshot
-from roadest_can.carsim.scenario import Sensors
+from roadest_can.carsim.scenario import WHEEL_KEYS, Fault, FaultKind, Sensors
 from roadest_can.protocol.codec import Encoder
 from roadest_can.protocol.dbc import load_dbc, roadest_db
 from roadest_can.protocol.e2e import COUNTER_MODULUS, default_data_id, protect
@@ -86,6 +90,9 @@ class CarFrames:
         self._truth_counter = {SIM_TRUTH_CAR_ID: 0, SIM_TRUTH_TYRE_ID: 0}
         self._speed_counter = 0
         self._last_kmh = [0.0] * 4
+        self.faults = run.scenario.faults
+        self._frozen_kmh: dict[int, float] = {}
+        self._faulty: set[int] = set()
         self.builders: dict[int, Callable[[Snapshot], bytes]] = {
             WHEEL_SPEEDS_ID: self.wheel_speeds,
             KINEMATICS_ID: self.kinematics,
@@ -96,6 +103,14 @@ class CarFrames:
             SIM_TRUTH_CAR_ID: self.sim_truth_car,
             SIM_TRUTH_TYRE_ID: self.sim_truth_tyre,
         }
+
+    def _faults(self, kind: FaultKind, t_s: float) -> list[Fault]:
+        return [f for f in self.faults if f.kind == kind.value and f.active(t_s)]
+
+    def dropped(self, frame_id: int, t_s: float) -> bool:
+        """True while a ``drop`` fault silences this message."""
+        name = self._msg[frame_id].name if frame_id in self._msg else None
+        return any(f.message == name for f in self._faults(FaultKind.DROP, t_s))
 
     def _encode(self, frame_id: int, values: dict[str, float]) -> bytes:
         msg = self._msg[frame_id]
@@ -112,16 +127,31 @@ class CarFrames:
             if noise:
                 value += noise * float(self.rng.standard_normal())
             kmh.append(min(max(value, 0.0), 260.0))
+        frozen = {
+            WHEEL_KEYS.index(f.wheel or "") for f in self._faults(FaultKind.WHEEL_FROZEN, snap.t_s)
+        }
+        for i in list(self._frozen_kmh):
+            if i not in frozen:
+                del self._frozen_kmh[i]
+        for i in frozen:
+            kmh[i] = self._frozen_kmh.setdefault(i, self._last_kmh[i])
+        faulty = {
+            WHEEL_KEYS.index(f.wheel or "") for f in self._faults(FaultKind.WHEEL_FAULT, snap.t_s)
+        }
+        for i in faulty:
+            kmh[i] = 0.0
         self._last_kmh = kmh
-        fl, fr, rl, rr = kmh
-        return self._encode(WHEEL_SPEEDS_ID, {
-            "WHEEL_SPEED_FL": fl, "WHEEL_SPEED_FR": fr,
-            "WHEEL_SPEED_RL": rl, "WHEEL_SPEED_RR": rr,
-        })  # fmt: skip
+        self._faulty = faulty
+        values: dict[str, float] = {}
+        for i, key in enumerate(WHEEL_KEYS):
+            values[f"WHEEL_SPEED_{key.upper()}"] = kmh[i]
+            values[f"WHEEL_SPEED_{key.upper()}_FAULT"] = float(i in faulty)
+        return self._encode(WHEEL_SPEEDS_ID, values)
 
     def kinematics(self, snap: Snapshot) -> bytes:
         s = self.sensors
         ax = snap.accel_m_s2 + s.accel_bias_m_s2
+        ax += sum(f.value or 0.0 for f in self._faults(FaultKind.ACCEL_OFFSET, snap.t_s))
         if s.accel_noise_m_s2:
             ax += s.accel_noise_m_s2 * float(self.rng.standard_normal())
         ay = s.accel_noise_m_s2 * float(self.rng.standard_normal()) if s.accel_noise_m_s2 else 0.0
@@ -134,13 +164,16 @@ class CarFrames:
     def brake_module(self, snap: Snapshot) -> bytes:
         bar = snap.actuation.master_bar
         pressed = snap.actuation.pedal_braking and bar >= BRAKE_PRESSED_BAR
+        for fault in self._faults(FaultKind.BRAKE_STUCK, snap.t_s):
+            pressed = bool(fault.value)
         return self._encode(BRAKE_MODULE_ID, {
             "BRAKE_PRESSURE": min(round(bar), 511), "BRAKE_POSITION": min(round(bar * 2.0), 511),
             "BRAKE_PRESSED": int(pressed),
         })  # fmt: skip
 
     def speed(self, snap: Snapshot) -> bytes:
-        kmh = sum(self._last_kmh) / 4.0
+        good = [v for i, v in enumerate(self._last_kmh) if i not in self._faulty]
+        kmh = sum(good) / len(good) if good else 0.0
         self._speed_counter = (self._speed_counter + 1) % 256
         data = self._encode(SPEED_ID, {"SPEED": min(kmh, 250.0), "ENCODER": self._speed_counter})
         return _with_checksum(SPEED_ID, data)

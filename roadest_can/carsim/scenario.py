@@ -23,6 +23,9 @@ scenarios of :mod:`roadest_can.physics.scenario` have no ``kind``)::
     abs: {}                       # ABS, TCS and actuator settings: defaults in the dataclasses
     tcs: {}
     actuators: {}
+    faults:                       # optional: sensor and bus faults over [from_s, until_s)
+      - {kind: wheel_fault, wheel: rl, from_s: 20.0, until_s: 25.0}
+      - {kind: drop, message: KINEMATICS, from_s: 30.0, until_s: 31.0}
 
 Road changes go from the value before to ``to``, starting at ``at`` and lasting ``over`` (in the
 unit of ``along``), with shape ``step``, ``linear`` or ``smooth`` as the one-wheel profiles.
@@ -245,6 +248,58 @@ class Actuators:
                 raise ConfigError("scenario", key, "must be > 0")
 
 
+class FaultKind(enum.Enum):
+    WHEEL_FAULT = "wheel_fault"  #: the wheel's FAULT bit set, its speed reads 0
+    WHEEL_FROZEN = "wheel_frozen"  #: the wheel's speed stuck at its last value, no fault bit
+    BRAKE_STUCK = "brake_stuck"  #: BRAKE_PRESSED stuck at ``value`` (0 or 1)
+    ACCEL_OFFSET = "accel_offset"  #: ACCEL_X off by ``value`` m/s^2 (implausible if large)
+    DROP = "drop"  #: ``message`` not sent
+
+
+#: messages a ``drop`` fault can name
+DROPPABLE = ("WHEEL_SPEEDS", "KINEMATICS", "BRAKE_MODULE", "SPEED", "ENG2F41")
+WHEEL_KEYS = ("fl", "fr", "rl", "rr")
+
+
+@dataclass(frozen=True)
+class Fault:
+    """A sensor or bus fault over ``[from_s, until_s)`` (the truth frames are never affected)."""
+
+    kind: str
+    from_s: float
+    until_s: float
+    wheel: str | None = None  #: wheel_fault, wheel_frozen: fl | fr | rl | rr
+    message: str | None = None  #: drop: one of DROPPABLE
+    value: float | None = None  #: brake_stuck (0/1), accel_offset (m/s^2)
+
+    def __post_init__(self) -> None:
+        try:
+            kind = FaultKind(self.kind)
+        except ValueError:
+            choices = ", ".join(k.value for k in FaultKind)
+            raise ConfigError("scenario", "kind", f"{self.kind!r} not one of {choices}") from None
+        if not 0 <= self.from_s < self.until_s:
+            raise ConfigError("scenario", "until_s", "need 0 <= from_s < until_s")
+        wheel_kind = kind in (FaultKind.WHEEL_FAULT, FaultKind.WHEEL_FROZEN)
+        if wheel_kind != (self.wheel is not None) or (
+            self.wheel is not None and self.wheel not in WHEEL_KEYS
+        ):
+            raise ConfigError("scenario", "wheel", f"{self.kind} needs wheel fl|fr|rl|rr (only)")
+        if (kind is FaultKind.DROP) != (self.message is not None) or (
+            self.message is not None and self.message not in DROPPABLE
+        ):
+            raise ConfigError("scenario", "message", f"drop (only) needs one of {DROPPABLE}")
+        valued = kind in (FaultKind.BRAKE_STUCK, FaultKind.ACCEL_OFFSET)
+        if valued != (self.value is not None):
+            raise ConfigError("scenario", "value", f"{self.kind} needs value" if valued
+                              else f"{self.kind} takes no value")  # fmt: skip
+        if kind is FaultKind.BRAKE_STUCK and self.value not in (0.0, 1.0):
+            raise ConfigError("scenario", "value", "brake_stuck value must be 0 or 1")
+
+    def active(self, t_s: float) -> bool:
+        return self.from_s <= t_s < self.until_s
+
+
 @dataclass(frozen=True)
 class CarScenario:
     """A four-wheel run (module doc)."""
@@ -263,6 +318,7 @@ class CarScenario:
     abs: AbsConfig = field(default_factory=AbsConfig)
     tcs: TcsConfig = field(default_factory=TcsConfig)
     actuators: Actuators = field(default_factory=Actuators)
+    faults: tuple[Fault, ...] = ()
     source: str = field(default="scenario", compare=False)
 
     def __post_init__(self) -> None:

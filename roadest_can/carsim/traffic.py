@@ -111,17 +111,20 @@ def generate(
         while heap and heap[0][0] < t_next and heap[0][0] <= scenario.duration_s:
             due, seq, frame_id, period, static = heapq.heappop(heap)
             if static is None:
+                heapq.heappush(heap, (due + period, seq, frame_id, period, static))
+                if builder.dropped(frame_id, due):
+                    continue
                 snap = snap or run.snapshot()
                 data = builder.builders[frame_id](snap)
                 stamp = due
             else:
+                heapq.heappush(heap, (due + period, seq, frame_id, period, static))
                 data = static
                 stamp = due + float(rng.uniform(0.0, min(FOREIGN_JITTER_S, t_next - due)))
             batch.append(can.Message(
                 timestamp=start_time_s + stamp, arbitration_id=frame_id, is_extended_id=False,
                 data=data, channel=channel,
             ))  # fmt: skip
-            heapq.heappush(heap, (due + period, seq, frame_id, period, static))
         batch.sort(key=lambda m: m.timestamp)
         yield from batch
         if k < n_steps:

@@ -250,6 +250,10 @@ def scenario_from_mapping(mapping: Any, source: str | Path) -> Scenario:
         raise ConfigError(source, "<top level>", "expected a mapping of scenario keys")
     if "source" in mapping:
         raise ConfigError(source, "source", "unknown key (set from the file's path)")
+    if mapping.get("kind") == "car":
+        raise ConfigError(
+            source, "kind", "a four-wheel car scenario (roadest_can.carsim), not a one-wheel one"
+        )
     for key in _REQUIRED:
         if key not in mapping:
             raise ConfigError(

@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import functools
 from typing import Any
 
 from roadest_can.carsim.scenario import CarScenario, car_scenario_from_mapping
+from roadest_can.vehicle.profile import VehicleProfile, load_vehicle_profile
 
 
 def car_scenario(**overrides: Any) -> CarScenario:
@@ -20,3 +22,9 @@ def car_scenario(**overrides: Any) -> CarScenario:
     }
     mapping.update(overrides)
     return car_scenario_from_mapping(mapping, "test.yaml")
+
+
+@functools.cache
+def compact_suv() -> VehicleProfile:
+    """The shipped compact SUV profile, loaded once."""
+    return load_vehicle_profile("compact_suv")

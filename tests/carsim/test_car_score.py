@@ -7,7 +7,7 @@ import math
 from pathlib import Path
 
 import pytest
-from car_helpers import car_scenario
+from car_helpers import car_scenario, compact_suv
 
 from roadest_can.canlog import CandumpWriter, iter_log
 from roadest_can.carsim import frames as fr
@@ -16,7 +16,6 @@ from roadest_can.cli import main
 from roadest_can.protocol.codec import Encoder, decode_frame
 from roadest_can.protocol.status import Status
 from roadest_can.scoring import CarEstimate, CarScorer, CarTruth
-from roadest_can.vehicle.profile import VehicleProfile
 from roadest_can.vehicle.road_class import RoadClass
 
 DRY, WET, SNOW, ICE = (c.value for c in RoadClass)
@@ -68,10 +67,11 @@ def test_a_class_never_found_is_none_and_empty_input_is_nan() -> None:
 
 
 def test_score_command_on_an_ecu_log_with_estimates(
-    tmp_path: Path, suv: VehicleProfile, capsys: pytest.CaptureFixture[str]
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     """A car log with RoadEstimate frames made from its own truth, 0.3 s late, with status OK
     only after 1 s: the score command finds the delay, the accuracy and v_est's error."""
+    suv = compact_suv()
     scenario = car_scenario(
         duration_s=3.0, road={"along": "time", "theta": {"start": 1.0, "changes": [
             {"at": 1.5, "to": 8.0}]}},

@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
-from car_helpers import car_scenario
+from car_helpers import car_scenario, compact_suv
 
 from roadest_can.carsim.run import CarRun
-from roadest_can.vehicle.profile import GRAVITY_M_S2, VehicleProfile
+from roadest_can.vehicle.profile import GRAVITY_M_S2
 
 
-def _run(suv: VehicleProfile, seconds: float, **overrides: object) -> tuple[CarRun, list]:
+def _run(seconds: float, **overrides: object) -> tuple[CarRun, list]:
+    suv = compact_suv()
     run = CarRun(car_scenario(**overrides), suv)
     snaps = []
     for k in range(int(seconds / 5e-4)):
@@ -18,10 +19,11 @@ def _run(suv: VehicleProfile, seconds: float, **overrides: object) -> tuple[CarR
     return run, snaps
 
 
-def test_abs_keeps_slip_in_its_band_on_ice(suv: VehicleProfile) -> None:
+def test_abs_keeps_slip_in_its_band_on_ice() -> None:
+    suv = compact_suv()
     theta = 8.0
     run, snaps = _run(
-        suv, 2.5, v0_m_s=20.0, duration_s=2.5, road={"theta": {"start": theta}},
+        2.5, v0_m_s=20.0, duration_s=2.5, road={"theta": {"start": theta}},
         driver=[{"action": "brake", "for_s": 2.5, "decel_m_s2": 6.0}],
     )  # fmt: skip
     band = run.scenario.abs.release_slip
@@ -38,17 +40,17 @@ def test_abs_keeps_slip_in_its_band_on_ice(suv: VehicleProfile) -> None:
     assert 0.7 * mu_g < decel < mu_g + 0.2
 
 
-def test_without_abs_the_same_brake_locks_the_wheels(suv: VehicleProfile) -> None:
+def test_without_abs_the_same_brake_locks_the_wheels() -> None:
     run, _ = _run(
-        suv, 1.0, v0_m_s=20.0, duration_s=1.0, road={"theta": {"start": 8.0}},
+        1.0, v0_m_s=20.0, duration_s=1.0, road={"theta": {"start": 8.0}},
         driver=[{"action": "brake", "for_s": 1.0, "decel_m_s2": 6.0}], abs={"enabled": False},
     )  # fmt: skip
     assert all(run.plant.locked)
 
 
-def test_traction_control_bounds_driven_slip_on_ice(suv: VehicleProfile) -> None:
+def test_traction_control_bounds_driven_slip_on_ice() -> None:
     run, snaps = _run(
-        suv, 3.0, v0_m_s=5.0, duration_s=3.0, road={"theta": {"start": 8.0}},
+        3.0, v0_m_s=5.0, duration_s=3.0, road={"theta": {"start": 8.0}},
         driver=[{"action": "accelerate", "for_s": 3.0, "accel_m_s2": 2.0}],
     )  # fmt: skip
     settled = [s for s in snaps if s.t_s > 1.0]
@@ -59,9 +61,9 @@ def test_traction_control_bounds_driven_slip_on_ice(suv: VehicleProfile) -> None
     assert settled[-1].v_m_s > settled[0].v_m_s + 0.5
 
 
-def test_driver_phases_accelerate_cruise_brake(suv: VehicleProfile) -> None:
+def test_driver_phases_accelerate_cruise_brake() -> None:
     _, snaps = _run(
-        suv, 9.0, v0_m_s=10.0, duration_s=9.0,
+        9.0, v0_m_s=10.0, duration_s=9.0,
         driver=[
             {"action": "accelerate", "for_s": 3.0, "accel_m_s2": 2.0},
             {"action": "cruise", "for_s": 3.0, "speed_kmh": 54.0},

@@ -6,25 +6,24 @@ import dataclasses
 from collections import Counter
 
 import pytest
-from car_helpers import car_scenario
+from car_helpers import car_scenario, compact_suv
 
 from roadest_can.carsim import frames as fr
 from roadest_can.carsim.run import CarRun
 from roadest_can.carsim.scenario import Sensors
 from roadest_can.carsim.traffic import generate, load_foreign_traffic
 from roadest_can.protocol.codec import decode_frame
-from roadest_can.vehicle.profile import VehicleProfile
 
 
 def _quiet(**overrides: object):  # type: ignore[no-untyped-def]
     return car_scenario(
         sensors={"wheel_speed_noise_kmh": 0.0, "accel_noise_m_s2": 0.0, "accel_bias_m_s2": 0.2,
                  "radius_error": [0.012, -0.008, 0.015, -0.005], "drive_force_error": 0.03},
-        **overrides,
-    )  # fmt: skip
+        **overrides)  # fmt: skip
 
 
-def test_frames_decode_against_the_car_dbc_within_quantisation(suv: VehicleProfile) -> None:
+def test_frames_decode_against_the_car_dbc_within_quantisation() -> None:
+    suv = compact_suv()
     run = CarRun(_quiet(driver=[{"action": "accelerate", "for_s": 2.0, "accel_m_s2": 2.0}]), suv)
     frames = fr.CarFrames(run, run.rngs["sensors"])
     db = fr.car_db()
@@ -54,7 +53,8 @@ def test_frames_decode_against_the_car_dbc_within_quantisation(suv: VehicleProfi
     assert brake["BRAKE_PRESSED"] == 0 and brake["BRAKE_PRESSURE"] == 0
 
 
-def test_brake_module_and_truth_frames_while_braking(suv: VehicleProfile) -> None:
+def test_brake_module_and_truth_frames_while_braking() -> None:
+    suv = compact_suv()
     run = CarRun(_quiet(driver=[{"action": "brake", "for_s": 2.0, "decel_m_s2": 4.0}]), suv)
     frames = fr.CarFrames(run, run.rngs["sensors"])
     for _ in range(1500):
@@ -81,7 +81,8 @@ def _msg(frame_id: int, data: bytes):  # type: ignore[no-untyped-def]
     return can.Message(arbitration_id=frame_id, data=data, is_extended_id=False)
 
 
-def test_rates_and_foreign_traffic(suv: VehicleProfile) -> None:
+def test_rates_and_foreign_traffic() -> None:
+    suv = compact_suv()
     scenario = car_scenario(duration_s=2.0)
     counts = Counter(m.arbitration_id for m in generate(scenario, suv))
     assert abs(counts[fr.WHEEL_SPEEDS_ID] - 160) <= 1  # 80 Hz
@@ -96,7 +97,9 @@ def test_rates_and_foreign_traffic(suv: VehicleProfile) -> None:
     assert fr.ENG2F41_ID not in ids and 0x025 not in ids and fr.WHEEL_SPEEDS_ID in ids
 
 
-def test_frames_in_time_order_and_deterministic_with_a_seed(suv: VehicleProfile) -> None:
+def test_frames_in_time_order_and_deterministic_with_a_seed() -> None:
+    suv = compact_suv()
+
     def frames(seed: int) -> list[tuple[float, int, bytes]]:
         scenario = car_scenario(duration_s=0.5, seed=seed)
         return [(m.timestamp, m.arbitration_id, bytes(m.data)) for m in generate(scenario, suv)]
@@ -108,9 +111,10 @@ def test_frames_in_time_order_and_deterministic_with_a_seed(suv: VehicleProfile)
     assert stamps == sorted(stamps)
 
 
-def test_radius_errors_show_in_free_rolling_wheel_speeds(suv: VehicleProfile) -> None:
+def test_radius_errors_show_in_free_rolling_wheel_speeds() -> None:
     """The ABS ECU converts with the nominal radius: a free-rolling wheel whose real radius is
     1.5 % larger turns 1.5 % slower and reads 1.5 % low."""
+    suv = compact_suv()
     scenario = _quiet(duration_s=1.0)
     run = CarRun(scenario, suv)
     for _ in range(1000):
@@ -125,3 +129,41 @@ def test_radius_errors_show_in_free_rolling_wheel_speeds(suv: VehicleProfile) ->
     assert drawn == CarRun(car_scenario(seed=11), suv).radius_error
     assert all(abs(e) <= 0.01 for e in drawn) and len(set(drawn)) == 4
     assert dataclasses.replace(Sensors(), radius_error=None).radius_error is None
+
+
+def test_faults_fault_bit_frozen_wheel_stuck_brake_accel_offset_and_drop() -> None:
+    suv = compact_suv()
+    scenario = _quiet(
+        duration_s=1.0,
+        driver=[{"action": "brake", "for_s": 1.0, "decel_m_s2": 2.0}],
+        bus={"foreign_traffic": None},
+        faults=[
+            {"kind": "wheel_fault", "wheel": "rl", "from_s": 0.2, "until_s": 0.4},
+            {"kind": "wheel_frozen", "wheel": "fr", "from_s": 0.5, "until_s": 0.7},
+            {"kind": "brake_stuck", "value": 0, "from_s": 0.5, "until_s": 1.0},
+            {"kind": "accel_offset", "value": 8.0, "from_s": 0.6, "until_s": 0.8},
+            {"kind": "drop", "message": "KINEMATICS", "from_s": 0.85, "until_s": 0.95},
+        ],
+    )  # fmt: skip
+    db = fr.car_db()
+    decoded: dict[int, list[tuple[float, dict]]] = {}
+    for msg in generate(scenario, suv):
+        if msg.arbitration_id in (fr.WHEEL_SPEEDS_ID, fr.KINEMATICS_ID, fr.BRAKE_MODULE_ID):
+            values = db.decode_message(msg.arbitration_id, bytes(msg.data))
+            decoded.setdefault(msg.arbitration_id, []).append((msg.timestamp, values))
+    wheels = decoded[fr.WHEEL_SPEEDS_ID]
+    for t, v in wheels:
+        faulty = 0.2 <= t < 0.4
+        assert v["WHEEL_SPEED_RL_FAULT"] == int(faulty)
+        assert (v["WHEEL_SPEED_RL"] == 0.0) == faulty
+    frozen = {v["WHEEL_SPEED_FR"] for t, v in wheels if 0.5 <= t < 0.7}
+    assert len(frozen) == 1  # braking: every other sample differs
+    assert len({v["WHEEL_SPEED_FL"] for t, v in wheels if 0.5 <= t < 0.7}) > 10
+    brake = decoded[fr.BRAKE_MODULE_ID]
+    assert all(v["BRAKE_PRESSED"] == 1 for t, v in brake if 0.3 < t < 0.5)
+    assert all(v["BRAKE_PRESSED"] == 0 for t, v in brake if t >= 0.5)
+    kin = decoded[fr.KINEMATICS_ID]
+    assert all(v["ACCEL_X"] > 5.0 for t, v in kin if 0.6 <= t < 0.8)
+    assert all(v["ACCEL_X"] < 0.0 for t, v in kin if 0.3 <= t < 0.6)
+    assert not [t for t, _ in kin if 0.85 <= t < 0.95]
+    assert len([t for t, _ in kin if 0.95 <= t < 1.0]) >= 3

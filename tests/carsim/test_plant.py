@@ -5,15 +5,17 @@ from __future__ import annotations
 import math
 
 import pytest
+from car_helpers import compact_suv
 from scipy.integrate import solve_ivp
 
 from roadest_can.carsim.plant import WHEELS, CarPlant, car_params
-from roadest_can.vehicle.profile import GRAVITY_M_S2, VehicleProfile
+from roadest_can.vehicle.profile import GRAVITY_M_S2
 
 DRY = [1.0] * 4
 
 
-def test_steady_cruise_tyre_forces_balance_drag_and_rolling_resistance(suv: VehicleProfile) -> None:
+def test_steady_cruise_tyre_forces_balance_drag_and_rolling_resistance() -> None:
+    suv = compact_suv()
     v0 = 25.0
     plant = CarPlant(car_params(suv), v0)
     # the resistances from the profile's own figures, not the plant's code
@@ -39,8 +41,9 @@ def test_steady_cruise_tyre_forces_balance_drag_and_rolling_resistance(suv: Vehi
     [([1500.0, 1500.0, 0.0, 0.0], [0.0] * 4), ([0.0] * 4, [1200.0, 1200.0, 500.0, 500.0])],
 )
 def test_load_transfer_sums_to_weight_and_follows_the_profile(
-    suv: VehicleProfile, drive: list[float], brake: list[float]
+    drive: list[float], brake: list[float]
 ) -> None:
+    suv = compact_suv()
     plant = CarPlant(car_params(suv), 20.0)
     for _ in range(600):
         plant.step(5e-4, drive, brake, DRY)
@@ -56,12 +59,13 @@ def test_load_transfer_sums_to_weight_and_follows_the_profile(
 
 
 @pytest.mark.parametrize("theta", [1.0, 1.6, 3.0, 8.0])
-def test_braking_deceleration_is_bounded_by_mu_g(suv: VehicleProfile, theta: float) -> None:
+def test_braking_deceleration_is_bounded_by_mu_g(theta: float) -> None:
     """Brake torques far above what any road carries: once the bristles have settled the
     deceleration never exceeds the peak friction mu_max = mu_s/theta times g, plus the viscous
     term sigma2 |v_r| of eq. (3) (0.045 at 25 m/s of sliding) and the resistances; the wheels
     lock. (In the first ~20 ms the bristle damping sigma1 z' of the LuGre model gives a short
     force peak above the friction limit: a property of the model, not of the integration.)"""
+    suv = compact_suv()
     plant = CarPlant(car_params(suv), 25.0)
     mu_max = suv.mu_max(theta)
     worst, settle_steps = 0.0, 100  # 50 ms
@@ -78,8 +82,9 @@ def test_braking_deceleration_is_bounded_by_mu_g(suv: VehicleProfile, theta: flo
     assert -forces.accel_m_s2 > 0.6 * suv.tyre.mu_c / theta * GRAVITY_M_S2
 
 
-def test_rosenbrock_step_against_radau(suv: VehicleProfile) -> None:
+def test_rosenbrock_step_against_radau() -> None:
     """Constant inputs, no lock: the 0.5 ms ROS2 steps against scipy's Radau at rtol 1e-10."""
+    suv = compact_suv()
     params = car_params(suv, [0.01, -0.01, 0.005, 0.0])
     drive, brake, theta = [0.0] * 4, [1500.0, 1500.0, 700.0, 700.0], [4.0] * 4
     plant = CarPlant(params, 20.0)
@@ -99,7 +104,8 @@ def test_rosenbrock_step_against_radau(suv: VehicleProfile) -> None:
         assert abs(y[i] - ref.y[i, -1]) < 1e-7
 
 
-def test_a_locked_wheel_releases_when_the_brake_lets_go(suv: VehicleProfile) -> None:
+def test_a_locked_wheel_releases_when_the_brake_lets_go() -> None:
+    suv = compact_suv()
     plant = CarPlant(car_params(suv), 15.0)
     for _ in range(600):
         plant.step(5e-4, [0.0] * 4, [5000.0] * 4, [3.0] * 4)

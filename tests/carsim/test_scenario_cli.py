@@ -95,3 +95,11 @@ def test_cli_bad_input_is_one_line_and_status_2(
     assert status == 2
     assert len(err.splitlines()) == 1 and needle in err
     assert not (tmp_path / "x.log").exists()
+
+
+def test_the_one_wheel_loader_refuses_a_car_scenario() -> None:
+    from roadest_can.physics.scenario import load_scenario
+
+    with pytest.raises(ConfigError) as err:
+        load_scenario("car_ice_patch")
+    assert err.value.item == "kind"

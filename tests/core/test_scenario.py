@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from roadest_can.errors import ConfigError
 from roadest_can.physics.params import load_vehicle_params
@@ -17,7 +18,12 @@ from roadest_can.resources import data_path
 
 P = load_vehicle_params()
 SCENARIO_DIR = data_path("configs/scenarios")
-ALL_SCENARIOS = sorted(path.stem for path in SCENARIO_DIR.glob("*.yaml"))
+#: the one-wheel scenarios (``kind: car`` ones are the four-wheel simulator's: tests/carsim)
+ALL_SCENARIOS = sorted(
+    path.stem
+    for path in SCENARIO_DIR.glob("*.yaml")
+    if (yaml.safe_load(path.read_text()) or {}).get("kind") != "car"
+)
 
 GOOD = """\
 description: test
