@@ -27,7 +27,9 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+from roadest_can.carsim.plant import WHEELS
 from roadest_can.carsim.scenario import AbsConfig, Action, Actuators, CarScenario, TcsConfig
+from roadest_can.vehicle.profile import Axle
 
 CONTROL_PERIOD_S = 0.005  #: s, ABS ECU cycle (and the driver's and engine's update)
 SLIP_SPEED_FLOOR_M_S = 1.0  #: m/s, slip denominators never below this
@@ -90,10 +92,11 @@ class Controllers:
         self.r_nom = list(nominal_radius_m)
         self.driven = list(driven)
         self.n_driven = sum(driven)
-        front = (True, True, False, False)
         self.gain = [
-            self.act.brake_gain_front_nm_bar if f else self.act.brake_gain_rear_nm_bar
-            for f in front
+            self.act.brake_gain_front_nm_bar
+            if w.axle is Axle.FRONT
+            else self.act.brake_gain_rear_nm_bar
+            for w in WHEELS
         ]
         #: N of brake force per bar of master pressure (all wheels, nominal radii)
         self.n_per_bar = sum(g / r for g, r in zip(self.gain, self.r_nom, strict=True))

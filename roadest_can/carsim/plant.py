@@ -148,14 +148,15 @@ class CarPlant:
         f = [0.0] * N_WHEELS
         for i in range(N_WHEELS):
             f[i] = lugre.derivatives(v, omega[i], z[i], 0.0, theta[i], p.tyre[i])[0]
-        rolling, drag = self._resistances(v)
+        rolling, drag = self.resistances(v)
         fn, total = self._loads(f, rolling + drag)
         return Forces(
             fn, [fn[i] * f[i] for i in range(N_WHEELS)], rolling, drag,
             (total - rolling - drag) / p.mass_kg,
         )  # fmt: skip
 
-    def _resistances(self, v: float) -> tuple[float, float]:
+    def resistances(self, v: float) -> tuple[float, float]:
+        """(rolling resistance, aerodynamic drag) at speed ``v``, N."""
         p = self.p
         rolling = p.rolling_resistance * p.weight_n * math.tanh(v / ROLL_SPEED_SCALE_M_S)
         drag = 0.5 * p.air_density_kg_m3 * p.drag_area_m2 * v * abs(v)
@@ -199,7 +200,7 @@ class CarPlant:
                 f[i], fw[i], zd[i] = lz.f
             else:
                 f[i], fw[i], zd[i] = lugre.derivatives(v, w, z, 0.0, theta[i], p.tyre[i])
-        rolling, drag = self._resistances(v)
+        rolling, drag = self.resistances(v)
         fn, total = self._loads(f, rolling + drag)
         dy = [0.0] * 9
         dy[0] = (total - rolling - drag) / p.mass_kg

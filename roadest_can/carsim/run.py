@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from roadest_can.carsim.control import CONTROL_PERIOD_S, Actuation, Controllers, slip
-from roadest_can.carsim.plant import N_WHEELS, WHEELS, CarPlant, car_params
+from roadest_can.carsim.plant import WHEELS, CarPlant, car_params
 from roadest_can.carsim.scenario import CarScenario
 from roadest_can.vehicle.profile import Axle, VehicleProfile
 from roadest_can.vehicle.road_class import RoadClass, classify_theta
@@ -93,7 +93,7 @@ class CarRun:
 
     def _control(self) -> Actuation:
         p = self.plant
-        rolling, drag = p._resistances(p.v)
+        rolling, drag = p.resistances(p.v)
         return self.controllers.update(p.t_s, p.v, self.sensor_wheel_speeds_m_s(), rolling + drag)
 
     def advance(self) -> None:
@@ -137,6 +137,3 @@ class CarRun:
         theta = snap.theta_front if self.params.driven[0] else snap.theta_rear
         mu = self.mu_used(snap)
         return mu == mu and mu >= EXCITED_MU_FRACTION * self.profile.mu_max(theta)
-
-
-assert N_WHEELS == len(WHEELS)
