@@ -138,6 +138,7 @@ class CarPlant:
         self.locked = [False] * N_WHEELS
         self._k = params.cg_height_m / params.wheelbase_m
         self._inv_j = 1.0 / params.inertia_kg_m2
+        self._tyre_k = [lugre.LugreConstants(t) for t in params.tyre]
 
     # ---- the model
     def forces(
@@ -191,13 +192,13 @@ class CarPlant:
         f = [0.0] * N_WHEELS
         fw = [0.0] * N_WHEELS  # -r_i fw_i (the wheel row per unit load)
         zd = [0.0] * N_WHEELS
-        lin: list[lugre.Linearisation] = []
+        lin: list[lugre.Flat16] = []
         for i in range(N_WHEELS):
             w, z = y[1 + i], y[5 + i]
-            if jac:
-                lz = lugre.linearise(v, w, z, 0.0, theta[i], p.tyre[i])
+            if jac:  # lugre.linearise, flat (bit-identical, without the named tuples)
+                lz = lugre.linearise_flat(v, w, z, 0.0, theta[i], self._tyre_k[i])
                 lin.append(lz)
-                f[i], fw[i], zd[i] = lz.f
+                f[i], fw[i], zd[i] = lz[0], lz[1], lz[2]
             else:
                 f[i], fw[i], zd[i] = lugre.derivatives(v, w, z, 0.0, theta[i], p.tyre[i])
         rolling, drag = self.resistances(v)
@@ -221,7 +222,7 @@ class CarPlant:
         d00 = -dres * inv_m
         rows: list[tuple[float, ...]] = []
         for i in range(N_WHEELS):
-            (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = lin[i].dfdx
+            a00, a01, a02, a10, a11, a12, a20, a21, a22 = lin[i][3:12]
             d00 += fn[i] * a00 * inv_m
             if self.locked[i]:
                 jw = (0.0, 0.0, 0.0)
@@ -295,7 +296,7 @@ class CarPlant:
         if not h_s > 0:
             raise InvalidInputError(f"step must be > 0, got {h_s}")
         for name, values in (("drive", drive_nm), ("brake", brake_nm), ("theta", theta)):
-            if not all(math.isfinite(x) for x in values):
+            if not math.isfinite(sum(values)):  # a finite sum: every entry is finite
                 raise InvalidInputError(f"{name} not finite: {list(values)}")
         if min(brake_nm) < 0:
             raise InvalidInputError(f"brake torques must be >= 0, got {list(brake_nm)}")
@@ -313,7 +314,7 @@ class CarPlant:
         f1, _ = self._rhs(y1, drive_nm, brake, theta, jac=False)
         k2 = solve([f1[j] - 2.0 * k1[j] for j in range(9)])
         new = [y[j] + h_s * (1.5 * k1[j] + 0.5 * k2[j]) for j in range(9)]
-        if not all(math.isfinite(x) for x in new):
+        if not math.isfinite(sum(new)):
             raise InvalidInputError(f"car plant diverged at t = {self.t_s:.4f} s")
         for i in range(N_WHEELS):
             w_old, w_new = y[1 + i], new[1 + i]
