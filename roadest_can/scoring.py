@@ -64,6 +64,8 @@ class ThetaScorer:
 #: s, an estimate stands until the next one, but never longer than this (a silent gateway is not
 #: scored as if its last estimate held)
 MAX_HOLD_S = 0.5
+#: s, a true road class that holds for less than this is a transition, not a change of its own
+MIN_CLASS_S = 2.0
 
 
 @dataclass(frozen=True)
@@ -95,7 +97,9 @@ class CarScore:
     false_low_friction_s: float  #: dry road, status OK, a lower-friction class claimed
     low_friction_excited_s: float  #: time on a low-friction road (not DRY) while excited
     missed_low_friction_s: float  #: of that, time without an OK low-friction claim
-    change_delays_s: tuple[float | None, ...]  #: per change of the true class; None: never
+    #: per change of the true class (classes held for less than MIN_CLASS_S are transitions, not
+    #: changes); None: never found
+    change_delays_s: tuple[float | None, ...]
     v_est_rel_rms: float  #: RMS of (v_est - v)/v while v > 1 m/s
 
     @property
@@ -110,6 +114,7 @@ class CarScorer:
     """Collects (t, truth) and (t, estimate) samples; order of arrival does not matter."""
 
     dry_class: int = 0  #: RoadClass.DRY.value
+    min_class_s: float = MIN_CLASS_S  #: s, shorter true classes are transitions (``_delays``)
     truth: list[tuple[float, CarTruth]] = field(default_factory=list)
     estimates: list[tuple[float, CarEstimate]] = field(default_factory=list)
 
@@ -161,18 +166,27 @@ class CarScorer:
             v_est_rel_rms=(v_err2 / v_time) ** 0.5 if v_time > 0 else float("nan"),
         )
 
-    @staticmethod
     def _delays(
-        truth: list[tuple[float, CarTruth]], est: list[tuple[float, CarEstimate]]
+        self, truth: list[tuple[float, CarTruth]], est: list[tuple[float, CarEstimate]]
     ) -> tuple[float | None, ...]:
         """Per change of the true class: time until an OK estimate first gives the new class
-        (before the class changes again; None if it never does)."""
+        (before the class changes again; None if it never does). A class that holds for less
+        than ``min_class_s`` is a transition (a smooth change from dry to snow passes through
+        wet): not a change of its own; the change is to the class that follows it."""
         if not truth or not est:
             return ()
+        # segments of one true class: (start s, end s, class)
+        segments: list[tuple[float, float, int]] = []
+        for t, tr in truth:
+            if segments and segments[-1][2] == tr.road_class:
+                segments[-1] = (segments[-1][0], t, tr.road_class)
+            else:
+                if segments:
+                    segments[-1] = (segments[-1][0], t, segments[-1][2])
+                segments.append((t, t, tr.road_class))
+        kept = segments[:1] + [g for g in segments[1:] if g[1] - g[0] >= self.min_class_s]
         changes = [
-            (truth[k][0], truth[k][1].road_class)
-            for k in range(1, len(truth))
-            if truth[k][1].road_class != truth[k - 1][1].road_class
+            (kept[k][0], kept[k][2]) for k in range(1, len(kept)) if kept[k][2] != kept[k - 1][2]
         ]
         est_times = [t for t, _ in est]
         delays: list[float | None] = []

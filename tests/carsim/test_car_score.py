@@ -22,7 +22,7 @@ DRY, WET, SNOW, ICE = (c.value for c in RoadClass)
 
 
 def test_car_scorer_figures_by_hand() -> None:
-    scorer = CarScorer()
+    scorer = CarScorer(min_class_s=1.0)
     # truth at 10 Hz: dry 0-2 s, ice 2-4 s (excited 2.5-3.5 s), v = 20 m/s
     for k in range(41):
         t = 0.1 * k
@@ -62,20 +62,35 @@ def test_a_class_never_found_is_none_and_empty_input_is_nan() -> None:
         scorer.add_truth(0.1 * k, CarTruth(WET if k >= 10 else DRY, 10.0, False))
         scorer.add_estimate(0.1 * k, CarEstimate(True, DRY, 10.0))
     score = scorer.score()
+    assert score.change_delays_s == () and score.worst_delay_s is None  # wet for 1 s: no change
+    scorer.min_class_s = 0.5
+    score = scorer.score()
     assert score.change_delays_s == (None,) and score.worst_delay_s is None
     assert math.isnan(CarScorer().score().class_accuracy_ok)
+
+
+def test_a_short_transitional_class_is_not_a_change() -> None:
+    """Dry -> wet for 0.5 s -> snow: one change, to snow, timed from the start of the snow."""
+    scorer = CarScorer()
+    for k in range(100):
+        t = 0.1 * k
+        cls = DRY if t < 3.0 else WET if t < 3.5 else SNOW
+        scorer.add_truth(t, CarTruth(cls, 10.0, False))
+        scorer.add_estimate(t, CarEstimate(True, SNOW if t >= 4.0 else DRY, 10.0))
+    assert scorer.score().change_delays_s == pytest.approx((0.5,))
 
 
 def test_score_command_on_an_ecu_log_with_estimates(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     """A car log with RoadEstimate frames made from its own truth, 0.3 s late, with status OK
-    only after 1 s: the score command finds the delay, the accuracy and v_est's error."""
+    only after 1 s: the score command finds the delay, the accuracy and v_est's error (dry for
+    1.5 s, then ice for 2.5 s while braking)."""
     suv = compact_suv()
     scenario = car_scenario(
-        duration_s=3.0, road={"along": "time", "theta": {"start": 1.0, "changes": [
+        duration_s=4.0, road={"along": "time", "theta": {"start": 1.0, "changes": [
             {"at": 1.5, "to": 8.0}]}},
-        driver=[{"action": "brake", "for_s": 3.0, "decel_m_s2": 3.0}],
+        driver=[{"action": "brake", "for_s": 4.0, "decel_m_s2": 2.0}],
         bus={"foreign_traffic": None},
     )  # fmt: skip
     frames = list(generate(scenario, suv, start_time_s=50.0))
@@ -100,9 +115,9 @@ def test_score_command_on_an_ecu_log_with_estimates(
     assert lines[1].startswith("car: road class right")
     car = json.loads(report_path.read_text())["car"]
     assert car["change_delays_s"] == [pytest.approx(0.3, abs=0.011)]
-    # OK from 51.0 s to the end of the truth (53.0 s); wrong only in the 0.3 s after the change
+    # OK from 51.0 s to the end of the truth (54.0 s); wrong only in the 0.3 s after the change
     ok_s = car["ok_s"]
-    assert ok_s == pytest.approx(2.0, abs=0.03)
+    assert ok_s == pytest.approx(3.0, abs=0.03)
     assert car["class_accuracy_ok"] == pytest.approx((ok_s - 0.3) / ok_s, abs=0.01)
     assert car["false_low_friction_s"] == 0.0
     assert 0.015 < car["v_est_rel_rms"] < 0.025  # 2 %, on a 0.1 m/s signal
