@@ -5,7 +5,8 @@ cantools, so the scale, offset, bit layout and rounding are the DBC's):
 
 - ``WHEEL_SPEEDS`` 0xAA: four wheel speeds in km/h (0.01 km/h, offset -67.67): ``omega_i`` times
   the *nominal* radius (the ABS ECU does not know the real one) plus noise;
-- ``KINEMATICS`` 0x24: ``ACCEL_X`` (0.03589 m/s^2) = ``v'`` + bias + noise, positive speeding up;
+- ``KINEMATICS`` 0x24: ``ACCEL_X`` (0.03589 m/s^2) = ``v'`` + ``g sin(grade)`` + bias + noise,
+  positive speeding up;
   yaw rate and lateral acceleration near zero (the car drives straight); the last byte carries
   the Toyota checksum (real frames have it though the DBC does not name it);
 - ``BRAKE_MODULE`` 0x226: ``BRAKE_PRESSED`` and ``BRAKE_PRESSURE`` (master cylinder, 1 bar per
@@ -25,6 +26,7 @@ speed, a stuck brake switch, an accelerometer offset, a message not sent (:meth:
 from __future__ import annotations
 
 import functools
+import math
 from collections.abc import Callable
 
 import numpy as np
@@ -37,6 +39,7 @@ from roadest_can.protocol.codec import Encoder
 from roadest_can.protocol.dbc import load_dbc, roadest_db
 from roadest_can.protocol.e2e import COUNTER_MODULUS, default_data_id, protect
 from roadest_can.resources import dbc_path
+from roadest_can.vehicle.profile import GRAVITY_M_S2
 
 CAR_DBC = "vehicles/toyota_nodsu_pt_generated.dbc"
 WHEEL_SPEEDS_ID = 0xAA
@@ -150,7 +153,8 @@ class CarFrames:
 
     def kinematics(self, snap: Snapshot) -> bytes:
         s = self.sensors
-        ax = snap.accel_m_s2 + s.accel_bias_m_s2
+        # the accelerometer measures specific force: v' plus the slope's share of gravity
+        ax = snap.accel_m_s2 + GRAVITY_M_S2 * math.sin(snap.grade_rad) + s.accel_bias_m_s2
         ax += sum(f.value or 0.0 for f in self._faults(FaultKind.ACCEL_OFFSET, snap.t_s))
         if s.accel_noise_m_s2:
             ax += s.accel_noise_m_s2 * float(self.rng.standard_normal())

@@ -16,13 +16,16 @@ code's)::
 
 ``fw_i`` is ``f_i`` without ``sigma2 v_ri`` unless the tyre says ``sigma2_in_wheel_row`` (eq. (7)
 as printed, as in the one-wheel model). ``F_drag = rho CdA v |v| / 2``; ``F_roll = f_r m g
-tanh(v / 0.1 m/s)`` (smooth through standstill).
+tanh(v / 0.1 m/s) cos(alpha)`` (smooth through standstill) and, on a grade ``alpha``
+(:meth:`CarPlant.set_grade`, uphill > 0), ``m g sin(alpha)`` join ``F_roll + F_drag`` as the
+resistance, and the static loads are ``Fn0_i cos(alpha)``.
 
 **Load transfer.** ``Fn_i = Fn0_i -+ dFn/2`` (front loses what the rear gains when the car speeds
-up) with ``dFn = m v' h / l``, the profile's :meth:`VehicleProfile.normal_load_n_at`. ``v'``
+up) with ``dFn = m a h / l``, the profile's :meth:`VehicleProfile.normal_load_n_at`, ``a`` the
+specific force ``v' + g sin(alpha)`` (what an accelerometer reads; ``v'`` on a level road). ``v'``
 depends on the loads and the loads on ``v'``; the loop is linear and solved in closed form: with
 ``S = sum Fn0_i f_i``, ``Q = sum s_i f_i / 2`` (``s_i`` -1 front, +1 rear) and ``k = h / l``,
-``sum F = (S - Q k (F_roll + F_drag)) / (1 - Q k)``. The loads always sum to ``m g``.
+``sum F = (S - Q k (F_roll + F_drag)) / (1 - Q k)``. The loads always sum to ``m g cos(alpha)``.
 
 **Brake.** A brake torque ``b_i >= 0`` is Coulomb friction, ``-b_i sign(omega_i)``. When a braked
 wheel's speed would cross zero in a step it locks (omega held at 0) until the other torques on it
@@ -120,6 +123,7 @@ class Forces:
     tyre_force_n: list[float]
     rolling_n: float
     drag_n: float
+    grade_n: float  #: m g sin(alpha), the weight's component down the slope (uphill > 0)
     accel_m_s2: float
 
 
@@ -139,6 +143,20 @@ class CarPlant:
         self._k = params.cg_height_m / params.wheelbase_m
         self._inv_j = 1.0 / params.inertia_kg_m2
         self._tyre_k = [lugre.LugreConstants(t) for t in params.tyre]
+        self.set_grade(0.0)
+
+    def set_grade(self, grade_rad: float) -> None:
+        """The road's slope under the car (rad, uphill > 0), held until the next call."""
+        if not (math.isfinite(grade_rad) and abs(grade_rad) < 0.5):
+            raise InvalidInputError(f"grade must be finite and below 0.5 rad, got {grade_rad}")
+        self.grade_rad = grade_rad
+        self._cos = math.cos(grade_rad)
+        self._grade_n = self.p.weight_n * math.sin(grade_rad)
+
+    @property
+    def grade_force_n(self) -> float:
+        """``m g sin(alpha)``, N: the weight's component against the motion (uphill > 0)."""
+        return self._grade_n
 
     # ---- the model
     def forces(
@@ -151,26 +169,32 @@ class CarPlant:
             f[i] = lugre.derivatives(v, omega[i], z[i], 0.0, theta[i], p.tyre[i])[0]
         rolling, drag = self.resistances(v)
         fn, total = self._loads(f, rolling + drag)
+        resist = rolling + drag + self._grade_n
         return Forces(
-            fn, [fn[i] * f[i] for i in range(N_WHEELS)], rolling, drag,
-            (total - rolling - drag) / p.mass_kg,
+            fn, [fn[i] * f[i] for i in range(N_WHEELS)], rolling, drag, self._grade_n,
+            (total - resist) / p.mass_kg,
         )  # fmt: skip
 
     def resistances(self, v: float) -> tuple[float, float]:
         """(rolling resistance, aerodynamic drag) at speed ``v``, N."""
         p = self.p
-        rolling = p.rolling_resistance * p.weight_n * math.tanh(v / ROLL_SPEED_SCALE_M_S)
+        rolling = (
+            p.rolling_resistance * p.weight_n * self._cos * math.tanh(v / ROLL_SPEED_SCALE_M_S)
+        )
         drag = 0.5 * p.air_density_kg_m3 * p.drag_area_m2 * v * abs(v)
         return rolling, drag
 
     def _loads(self, f: Sequence[float], resist_n: float) -> tuple[list[float], float]:
-        """Per-wheel normal loads and the total tyre force for per-unit-load forces ``f``."""
+        """Per-wheel normal loads and the total tyre force for per-unit-load forces ``f``;
+        ``resist_n`` is rolling resistance plus drag (the slope's share of the weight acts at the
+        centre of gravity and moves no load: the transfer is ``h/l`` times the specific force)."""
         p, k = self.p, self._k
-        s = sum(p.static_load_n[i] * f[i] for i in range(N_WHEELS))
+        static = [load * self._cos for load in p.static_load_n]
+        s = sum(static[i] * f[i] for i in range(N_WHEELS))
         q = 0.5 * sum(_SIDE[i] * f[i] for i in range(N_WHEELS))
         total = (s - q * k * resist_n) / (1.0 - q * k)
-        transfer = k * (total - resist_n)  # = m v' h / l
-        fn = [p.static_load_n[i] + 0.5 * _SIDE[i] * transfer for i in range(N_WHEELS)]
+        transfer = k * (total - resist_n)  # = m (v' + g sin(alpha)) h / l
+        fn = [static[i] + 0.5 * _SIDE[i] * transfer for i in range(N_WHEELS)]
         return fn, total
 
     def _rhs(
@@ -203,8 +227,9 @@ class CarPlant:
                 f[i], fw[i], zd[i] = lugre.derivatives(v, w, z, 0.0, theta[i], p.tyre[i])
         rolling, drag = self.resistances(v)
         fn, total = self._loads(f, rolling + drag)
+        resist = rolling + drag + self._grade_n
         dy = [0.0] * 9
-        dy[0] = (total - rolling - drag) / p.mass_kg
+        dy[0] = (total - resist) / p.mass_kg
         for i in range(N_WHEELS):
             w = y[1 + i]
             if self.locked[i]:
@@ -216,7 +241,7 @@ class CarPlant:
             return dy, None
         # d rolling / dv and d drag / dv
         c = math.cosh(v / ROLL_SPEED_SCALE_M_S)
-        dres = p.rolling_resistance * p.weight_n / (ROLL_SPEED_SCALE_M_S * c * c)
+        dres = p.rolling_resistance * p.weight_n * self._cos / (ROLL_SPEED_SCALE_M_S * c * c)
         dres += p.air_density_kg_m3 * p.drag_area_m2 * abs(v)
         inv_m, inv_j = 1.0 / p.mass_kg, self._inv_j
         d00 = -dres * inv_m

@@ -37,6 +37,7 @@ class Snapshot:
     omega_rad_s: tuple[float, ...]
     z_m: tuple[float, ...]
     theta: tuple[float, ...]
+    grade_rad: float  #: road slope under the car, uphill > 0
     slip: tuple[float, ...]  #: true slip (true radii)
     normal_load_n: tuple[float, ...]
     tyre_force_n: tuple[float, ...]
@@ -94,12 +95,15 @@ class CarRun:
     def _control(self) -> Actuation:
         p = self.plant
         rolling, drag = p.resistances(p.v)
-        return self.controllers.update(p.t_s, p.v, self.sensor_wheel_speeds_m_s(), rolling + drag)
+        resist = rolling + drag + p.grade_force_n
+        return self.controllers.update(p.t_s, p.v, self.sensor_wheel_speeds_m_s(), resist)
 
     def advance(self) -> None:
         """One plant step (and a control cycle when one is due)."""
         a = self.actuation
-        self.plant.step(PLANT_STEP_S, a.drive_nm, a.brake_nm, self.theta())
+        road, plant = self.scenario.road, self.plant
+        plant.set_grade(road.grade_rad_at(plant.t_s, plant.x_m - 0.5 * self.profile.wheelbase_m))
+        plant.step(PLANT_STEP_S, a.drive_nm, a.brake_nm, self.theta())
         self._steps += 1
         if self._steps % STEPS_PER_CONTROL == 0:
             self.actuation = self._control()
@@ -111,7 +115,7 @@ class CarRun:
         true_speed = [w * r for w, r in zip(p.omega, self.params.radius_m, strict=True)]
         return Snapshot(
             t_s=p.t_s, v_m_s=p.v, x_m=p.x_m, accel_m_s2=forces.accel_m_s2,
-            omega_rad_s=tuple(p.omega), z_m=tuple(p.z), theta=theta,
+            omega_rad_s=tuple(p.omega), z_m=tuple(p.z), theta=theta, grade_rad=p.grade_rad,
             slip=tuple(slip(w, p.v) for w in true_speed),
             normal_load_n=tuple(forces.normal_load_n), tyre_force_n=tuple(forces.tyre_force_n),
             actuation=self.actuation,

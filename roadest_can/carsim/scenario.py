@@ -13,6 +13,7 @@ scenarios of :mod:`roadest_can.physics.scenario` have no ``kind``)::
       along: distance             # distance (m, front axle first, rear axle a wheelbase later)
                                   # or time (s, all wheels at once)
       theta: {start: 1.0, changes: [{at: 500.0, to: 2.0, over: 10.0}]}
+      grade: {start: 0.0, changes: [{at: 200.0, to: 6.0, over: 50.0}]}   # %, optional
     driver:                       # phases in order, each lasting for_s
       - {action: cruise, for_s: 10.0, speed_kmh: 60.0}
       - {action: accelerate, for_s: 5.0, accel_m_s2: 2.0}
@@ -62,15 +63,13 @@ class Action(enum.Enum):
 @dataclass(frozen=True)
 class RoadChange:
     at: float  #: m or s (``road.along``), start of the change
-    to: float  #: theta reached at ``at + over``
+    to: float  #: value reached at ``at + over`` (theta, or grade in %)
     over: float = 0.0  #: m or s, length of the change (0: a step)
     shape: str = ""  #: step | linear | smooth (default step if over == 0 else smooth)
 
     def __post_init__(self) -> None:
         if self.at < 0 or self.over < 0:
             raise ConfigError("scenario", "at" if self.at < 0 else "over", "must be >= 0")
-        if not self.to > 0:
-            raise ConfigError("scenario", "to", f"theta must be > 0, got {self.to}")
         if not self.shape:
             object.__setattr__(self, "shape", "step" if self.over == 0 else "smooth")
         try:
@@ -82,13 +81,13 @@ class RoadChange:
 
 
 @dataclass(frozen=True)
-class RoadTheta:
+class RoadProfile:
+    """A value along the road: ``start``, then ``changes`` in order, not overlapping."""
+
     start: float
     changes: tuple[RoadChange, ...] = ()
 
     def __post_init__(self) -> None:
-        if not self.start > 0:
-            raise ConfigError("scenario", "start", f"theta must be > 0, got {self.start}")
         for i in range(1, len(self.changes)):
             prev = self.changes[i - 1]
             if self.changes[i].at < prev.at + prev.over:
@@ -110,11 +109,44 @@ class RoadTheta:
             return value + (change.to - value) * frac
         return value
 
+    def values(self) -> list[float]:
+        return [self.start] + [c.to for c in self.changes]
+
+
+@dataclass(frozen=True)
+class RoadTheta(RoadProfile):
+    """theta along the road (> 0 everywhere)."""
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        for i, value in enumerate(self.values()):
+            if not value > 0:
+                key = "start" if i == 0 else f"changes[{i - 1}].to"
+                raise ConfigError("scenario", key, f"theta must be > 0, got {value}")
+
+
+MAX_GRADE_PCT = 30.0  #: %, steeper is not a road
+
+
+@dataclass(frozen=True)
+class RoadGrade(RoadProfile):
+    """The road's grade in % (rise over run times 100, positive uphill), +-30 % at most."""
+
+    start: float = 0.0
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        for i, value in enumerate(self.values()):
+            if abs(value) > MAX_GRADE_PCT:
+                key = "start" if i == 0 else f"changes[{i - 1}].to"
+                raise ConfigError("scenario", key, f"grade {value} % beyond +-{MAX_GRADE_PCT} %")
+
 
 @dataclass(frozen=True)
 class Road:
     theta: RoadTheta
     along: str = "distance"  #: distance | time
+    grade: RoadGrade = field(default_factory=RoadGrade)  #: % (default level)
 
     def __post_init__(self) -> None:
         try:
@@ -125,6 +157,11 @@ class Road:
     def theta_at(self, t_s: float, x_m: float) -> float:
         """theta at time ``t_s`` under a wheel at distance ``x_m``."""
         return self.theta.value_at(x_m if self.along == Along.DISTANCE.value else t_s)
+
+    def grade_rad_at(self, t_s: float, x_m: float) -> float:
+        """The road's slope angle, rad (positive uphill), at ``t_s`` and distance ``x_m``."""
+        pct = self.grade.value_at(x_m if self.along == Along.DISTANCE.value else t_s)
+        return math.atan(pct / 100.0)
 
 
 @dataclass(frozen=True)

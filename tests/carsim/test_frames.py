@@ -167,3 +167,21 @@ def test_faults_fault_bit_frozen_wheel_stuck_brake_accel_offset_and_drop() -> No
     assert all(v["ACCEL_X"] < 0.0 for t, v in kin if 0.3 <= t < 0.6)
     assert not [t for t, _ in kin if 0.85 <= t < 0.95]
     assert len([t for t, _ in kin if 0.95 <= t < 1.0]) >= 3
+
+
+def test_the_accelerometer_reads_the_grade() -> None:
+    """Cruising up a 5 % grade (v' = 0), ACCEL_X reads g sin(alpha) plus the bias."""
+    import math
+
+    suv = compact_suv()
+    scenario = _quiet(duration_s=3.0, road={"theta": {"start": 1.0}, "grade": {"start": 5.0}})
+    run = CarRun(scenario, suv)
+    for _ in range(5000):
+        run.advance()
+    snap = run.snapshot()
+    assert abs(snap.accel_m_s2) < 0.05
+    kin = fr.car_db().decode_message(
+        fr.KINEMATICS_ID, fr.CarFrames(run, run.rngs["sensors"]).kinematics(snap)
+    )
+    expected = 9.81 * math.sin(math.atan(0.05)) + 0.2 + snap.accel_m_s2
+    assert kin["ACCEL_X"] == pytest.approx(expected, abs=0.03589 / 2 + 1e-9)

@@ -115,3 +115,30 @@ def test_a_locked_wheel_releases_when_the_brake_lets_go() -> None:
     assert not any(plant.locked)
     assert all(math.isclose(w * r, plant.v, rel_tol=0.02) for w, r in
                zip(plant.omega, plant.p.radius_m, strict=True))  # fmt: skip
+
+
+def test_on_a_grade_the_weight_joins_the_resistances() -> None:
+    """Steady cruise up a 6 % grade: the tyres carry drag, rolling resistance and m g sin(alpha);
+    the loads sum to m g cos(alpha) and shift to the rear axle."""
+    suv = compact_suv()
+    v0, alpha = 20.0, math.atan(0.06)
+    plant = CarPlant(car_params(suv), v0)
+    plant.set_grade(alpha)
+    weight = suv.mass_kg * GRAVITY_M_S2
+    need = (
+        0.5 * suv.air_density_kg_m3 * suv.drag_area_m2 * v0 * v0
+        + suv.rolling_resistance * weight * math.cos(alpha)
+        + weight * math.sin(alpha)
+    )
+    torque = need * suv.wheel_radius_m.fl / 2.0
+    for _ in range(4000):
+        plant.step(5e-4, [torque, torque, 0.0, 0.0], [0.0] * 4, DRY)
+    forces = plant.current_forces(DRY)
+    assert abs(forces.accel_m_s2) < 5e-3 and abs(plant.v - v0) < 0.02
+    assert sum(forces.tyre_force_n) == pytest.approx(need, rel=0.01)
+    assert forces.grade_n == pytest.approx(weight * math.sin(alpha))
+    assert sum(forces.normal_load_n) == pytest.approx(weight * math.cos(alpha), rel=1e-12)
+    rear_gain = forces.normal_load_n[2] - suv.static_normal_load_n(WHEELS[2]) * math.cos(alpha)
+    assert rear_gain == pytest.approx(
+        0.5 * weight * math.sin(alpha) * suv.cg_height_m / suv.wheelbase_m, rel=0.02
+    )
