@@ -42,6 +42,9 @@ def test_there_are_car_scenarios_and_they_load() -> None:
         ({"abs": {"release_slip": 0.05, "reapply_slip": 0.1}}, "abs"),
         ({"wheels": 6}, "wheels"),
         ({"road": {"theta": {"start": 1.0, "changes": [{"at": 10, "to": -1}]}}}, "to"),
+        ({"road": {"theta": {"start": 1.0}, "grade": {"start": 40.0}}}, "road.grade.start"),
+        ({"faults": [{"kind": "drop", "message": "RADAR", "from_s": 0, "until_s": 1}]}, "message"),
+        ({"faults": [{"kind": "wheel_fault", "from_s": 0, "until_s": 1}]}, "wheel"),
     ],
 )  # fmt: skip
 def test_bad_scenarios_name_the_key(change: dict[str, object], key: str) -> None:
