@@ -75,3 +75,27 @@ def test_driver_phases_accelerate_cruise_brake() -> None:
     assert abs(by_t[5.9].v_m_s - 15.0) < 0.5  # held near 54 km/h
     assert 2.5 < -by_t[8.0].accel_m_s2 < 3.3
     assert by_t[8.0].actuation.pedal_braking and not by_t[8.0].actuation.abs_active
+
+
+def test_the_rear_axle_meets_a_surface_change_a_wheelbase_later() -> None:
+    suv = compact_suv()
+    run = CarRun(car_scenario(
+        v0_m_s=20.0, road={"along": "distance", "theta": {"start": 1.0, "changes": [
+            {"at": 5.0, "to": 3.0}]}},
+    ), suv)  # fmt: skip
+    front_at = rear_at = None
+    while rear_at is None:
+        run.advance()
+        theta = run.theta()
+        if front_at is None and theta[0] == 3.0:
+            front_at = run.plant.x_m
+        if theta[2] == 3.0 and theta[3] == 3.0:
+            rear_at = run.plant.x_m
+    assert front_at is not None and abs(front_at - 5.0) < 0.02  # one 0.5 ms step is 1 cm
+    assert abs(rear_at - front_at - suv.wheelbase_m) < 0.02
+    # along time, every wheel at once
+    timed = CarRun(car_scenario(road={"along": "time", "theta": {"start": 1.0, "changes": [
+        {"at": 0.01, "to": 2.0}]}}), suv)  # fmt: skip
+    for _ in range(21):
+        timed.advance()
+    assert timed.theta() == (2.0, 2.0, 2.0, 2.0)
