@@ -106,3 +106,13 @@ def test_the_one_wheel_loader_refuses_a_car_scenario() -> None:
     with pytest.raises(ConfigError) as err:
         load_scenario("car_ice_patch")
     assert err.value.item == "kind"
+
+
+def test_cli_never_writes_its_log_over_the_scenario(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    scenario = _write(tmp_path)
+    before = scenario.read_bytes()
+    assert main(["ecu", "--scenario", str(scenario), "--log", str(scenario)]) == 2
+    assert "--log" in capsys.readouterr().err
+    assert scenario.read_bytes() == before
