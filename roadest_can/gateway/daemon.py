@@ -146,7 +146,7 @@ class GatewayDaemon:
             final = self.stats_line()  # before the link closes: it would always say bus=DOWN
             self.final_stats = final
             self.link.stop()
-            self._write_status(ServiceState.STOPPING, time.monotonic())
+            self._write_status(ServiceState.STOPPING, time.monotonic(), final)
             log.info("stopped: %s", final)
             self.notifier.close()
         return 0
@@ -228,11 +228,13 @@ class GatewayDaemon:
         except (OSError, ValueError) as exc:
             log.warning("cannot save state to %s: %s", path, exc)
 
-    def _write_status(self, state: ServiceState, now: float) -> None:
+    def _write_status(self, state: ServiceState, now: float, line: str | None = None) -> None:
+        """Rewrite the status file with ``line`` (default: the stats line now)."""
         if not self._status_file_ok:
             return
         path = self.config.status_file()
-        status = ServiceStatus(state, now, time.time(), os.getpid(), self.stats_line())
+        text = line if line is not None else self.stats_line()
+        status = ServiceStatus(state, now, time.time(), os.getpid(), text)
         try:
             write_status(path, status)
         except OSError as exc:

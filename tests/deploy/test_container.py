@@ -252,7 +252,9 @@ def test_gateway_in_the_image_notifies_and_turns_healthy(rootfs, tmp_path):
                 gateway.wait()
             log.close()
     stopped = rootfs.run("roadest-can", "health", check=False)
-    assert stopped.returncode == 1 and "stopping" in stopped.stdout
+    # after a clean stop: unhealthy, saying it stopped, with the last stats (taken before the
+    # bus closed)
+    assert stopped.returncode == 1 and "stopped" in stopped.stdout, stopped.stdout
     (rootfs.path / "var/lib/roadest-can/status.json").unlink()
 
 
