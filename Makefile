@@ -66,12 +66,16 @@ demo: venv
 
 # Every test: unit, in-process bus, and the vcan tests (natively or inside the project's VM).
 # The container image test (root, podman) and the systemd guest's tests (root, debootstrap) are
-# their own targets, run by CI after this one.
+# their own targets, run by CI after this one. The unit tests run on every core (pytest-xdist,
+# one process each; the tests share no files or ports), the vcan tests after them in one session,
+# since they share one VM boot.
+TEST_WORKERS ?= auto
 test: deps lint
-	$(PY) -m pytest -q -m "not podman and not systemd"
+	$(PY) -m pytest -q -n $(TEST_WORKERS) -m "not vcan and not podman and not systemd"
+	$(PY) -m pytest -q -m vcan
 
 test-unit: venv
-	$(PY) -m pytest -q -m "not vcan and not podman and not systemd"
+	$(PY) -m pytest -q -n $(TEST_WORKERS) -m "not vcan and not podman and not systemd"
 
 test-vcan: deps
 	$(PY) -m pytest -q -m vcan
