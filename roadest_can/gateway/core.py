@@ -25,7 +25,7 @@ from __future__ import annotations
 import logging
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol
 
 import can
 
@@ -37,7 +37,7 @@ from roadest_can.physics import lugre
 from roadest_can.physics.params import VehicleParams
 from roadest_can.pickling import reduce_dataclass
 from roadest_can.protocol.codec import Encoder
-from roadest_can.protocol.gate import InputGate, InputSample
+from roadest_can.protocol.gate import InputGate, InputSample, RejectReason
 from roadest_can.protocol.ratelimit import RateLimitedLog
 from roadest_can.protocol.status import Status
 
@@ -117,6 +117,37 @@ class OutputSchedule:
         return True
 
 
+class GateCounts(Protocol):
+    """The counters every input gate keeps (InputGate, VehicleGate)."""
+
+    accepted: int
+    ignored: int
+    rejections: dict[RejectReason, int]
+
+
+def core_stats(
+    gate: GateCounts, estimates: OutputSchedule, restarts: int, estimator_errors: int
+) -> CoreStats:
+    """The :class:`CoreStats` of a core (either kind) from its gate and its counters."""
+    return CoreStats(
+        accepted=gate.accepted,
+        ignored=gate.ignored,
+        rejections={r.value: n for r, n in gate.rejections.items() if n},
+        estimates_sent=estimates.sent,
+        estimates_skipped=estimates.skipped,
+        restarts=restarts,
+        estimator_errors=estimator_errors,
+    )
+
+
+def carry_gate_counts(gate: GateCounts, previous: GateCounts) -> None:
+    """A reload's new gate goes on counting from the old one's totals."""
+    gate.accepted = previous.accepted
+    gate.ignored = previous.ignored
+    for reason, count in previous.rejections.items():
+        gate.rejections[reason] = count
+
+
 @dataclass(frozen=True)
 class CoreStats:
     """The core's counters since start (carried over a reload): what the daemon's stats line,
@@ -171,16 +202,7 @@ class GatewayCore:
 
     # -- counters -------------------------------------------------------------------------------
     def stats(self) -> CoreStats:
-        gate = self.gate
-        return CoreStats(
-            accepted=gate.accepted,
-            ignored=gate.ignored,
-            rejections={r.value: n for r, n in gate.rejections.items() if n},
-            estimates_sent=self.estimates.sent,
-            estimates_skipped=self.estimates.skipped,
-            restarts=self.restarts,
-            estimator_errors=self.estimator_errors,
-        )
+        return core_stats(self.gate, self.estimates, self.restarts, self.estimator_errors)
 
     def carry_over(self, previous: GatewayCore) -> None:
         """Continue from ``previous`` (a config reload): its estimate, its counters, and its
@@ -188,10 +210,7 @@ class GatewayCore:
         snapshot = previous.snapshot()
         if snapshot is not None:
             self.restore(snapshot)
-        self.gate.accepted = previous.gate.accepted
-        self.gate.ignored = previous.gate.ignored
-        for reason, count in previous.gate.rejections.items():
-            self.gate.rejections[reason] = count
+        carry_gate_counts(self.gate, previous.gate)
         self.estimator_errors = previous.estimator_errors
         self.restarts = previous.restarts
         self.estimates.continue_from(previous.estimates)

@@ -26,7 +26,14 @@ import can
 from roadest_can.errors import InvalidInputError
 from roadest_can.frame import Frame
 from roadest_can.gateway.config import OutputConfig
-from roadest_can.gateway.core import DUE_TOLERANCE_S, CoreStats, Estimate, OutputSchedule
+from roadest_can.gateway.core import (
+    DUE_TOLERANCE_S,
+    CoreStats,
+    Estimate,
+    OutputSchedule,
+    carry_gate_counts,
+    core_stats,
+)
 from roadest_can.protocol.codec import Encoder
 from roadest_can.protocol.gate import RejectReason
 from roadest_can.protocol.ratelimit import RateLimitedLog
@@ -99,26 +106,14 @@ class VehicleCore:
 
     # -- counters (the GatewayCore contract) ------------------------------------------------------
     def stats(self) -> CoreStats:
-        gate = self.gate
-        return CoreStats(
-            accepted=gate.accepted,
-            ignored=gate.ignored,
-            rejections={r.value: n for r, n in gate.rejections.items() if n},
-            estimates_sent=self.estimates.sent,
-            estimates_skipped=self.estimates.skipped,
-            restarts=self.restarts,
-            estimator_errors=self.estimator_errors,
-        )
+        return core_stats(self.gate, self.estimates, self.restarts, self.estimator_errors)
 
     def carry_over(self, previous: VehicleCore) -> None:
         """Continue from ``previous`` (a config reload): counters, schedules, the held theta."""
         snapshot = previous.snapshot()
         if snapshot is not None:
             self.restore(snapshot)
-        self.gate.accepted = previous.gate.accepted
-        self.gate.ignored = previous.gate.ignored
-        for reason, count in previous.gate.rejections.items():
-            self.gate.rejections[reason] = count
+        carry_gate_counts(self.gate, previous.gate)
         self.estimator_errors = previous.estimator_errors
         self.restarts = previous.restarts
         self.estimates.continue_from(previous.estimates)
