@@ -90,6 +90,7 @@ fuzz: venv
 
 lint: venv
 	$(VENV)/bin/ruff check roadest_can tools tests benchmarks setup.py
+	$(VENV)/bin/ruff format --check roadest_can tools tests benchmarks setup.py
 	$(VENV)/bin/mypy
 
 bench: venv

@@ -53,8 +53,10 @@ def _ext_modules() -> list:
     if not ok:
         if mode == "1":
             sys.exit(f"ROADEST_CAN_COMPILE=1 but {why}")
-        warnings.warn(f"roadest-can: building pure Python ({why}); replay runs about 2.5x slower",
-                      stacklevel=1)
+        warnings.warn(
+            f"roadest-can: building pure Python ({why}); replay runs about 2.5x slower",
+            stacklevel=1,
+        )
         return []
     from mypyc.build import mypycify
 

@@ -278,8 +278,7 @@ def run(quick: bool) -> dict[str, Any]:
         "memory_kb": _rss_kb(),
         "targets": {
             "cpu_share <= 0.10 (median run)": spread["loop"]["cpu_share_median"] <= 0.10,
-            "lateness p99 < 200 us (median run)": spread["loop"]["lateness_p99_us_median"]
-            < 200.0,
+            "lateness p99 < 200 us (median run)": spread["loop"]["lateness_p99_us_median"] < 200.0,
             "absorbed > 8000 frames/s": absorbed is not None and absorbed > 8000.0,
         },
     }

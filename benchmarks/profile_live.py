@@ -61,7 +61,7 @@ def tally(stacks: list[list[tuple[str, str]]]) -> tuple[collections.Counter[str]
     for frames in stacks:
         # perf lists inlined functions as frames of their own, "(inlined)": skip to the object
         by_object[next((dso for _, dso in frames if dso != "inlined"), "inlined")] += 1
-        compiled = {sym[len("CPyDef_"):] for sym, _ in frames if sym.startswith("CPyDef_")}
+        compiled = {sym[len("CPyDef_") :] for sym, _ in frames if sym.startswith("CPyDef_")}
         by_function.update(compiled)
     return by_object, by_function
 

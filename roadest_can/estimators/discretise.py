@@ -138,9 +138,7 @@ def is_covariance(P: Sym3) -> bool:
     p00, p01, p02, p11, p12, p22 = P
     # a finite sum means every entry is finite (an inf or NaN entry makes the sum inf or NaN);
     # only a non-finite sum (possibly an overflow of finite entries) needs the per-entry test
-    if not is_finite(p00 + p01 + p02 + p11 + p12 + p22) and not all(
-        math.isfinite(q) for q in P
-    ):
+    if not is_finite(p00 + p01 + p02 + p11 + p12 + p22) and not all(math.isfinite(q) for q in P):
         return False
     if p00 <= 0.0 or p11 <= 0.0 or p22 <= 0.0:
         return False

@@ -384,8 +384,12 @@ class PiEkf:
         if not np.allclose(P, P.T, rtol=1e-9, atol=1e-15):
             raise InvalidInputError("snapshot: 'P' is not symmetric")
         sym: Sym3 = (
-            float(P[0, 0]), float(P[0, 1]), float(P[0, 2]),
-            float(P[1, 1]), float(P[1, 2]), float(P[2, 2]),
+            float(P[0, 0]),
+            float(P[0, 1]),
+            float(P[0, 2]),
+            float(P[1, 1]),
+            float(P[1, 2]),
+            float(P[2, 2]),
         )
         if not is_covariance(sym):
             raise InvalidInputError("snapshot: 'P' is not positive definite")
