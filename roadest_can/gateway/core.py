@@ -148,6 +148,39 @@ def carry_gate_counts(gate: GateCounts, previous: GateCounts) -> None:
         gate.rejections[reason] = count
 
 
+class RejectionGroups(Protocol):
+    def rejections_by_group(self) -> dict[str, int]: ...
+
+
+def road_estimate_frame(encoder: Encoder, estimate: Estimate) -> can.Message:
+    """The RoadEstimate frame of ``estimate`` (either kind of core)."""
+    return encoder.road_estimate(
+        estimate.t_s, estimate.theta, estimate.mu_max, estimate.v_est_m_s,
+        estimate.friction_force_n, estimate.slip, estimate.status,
+    )  # fmt: skip
+
+
+def estimator_status_frame(
+    encoder: Encoder, t_s: float, gate: RejectionGroups, last: Estimate | None, skipped: int
+) -> can.Message:
+    """The EstimatorStatus frame at ``t_s``: the last estimate's health, the gate's rejections
+    by group, the RoadEstimate cycles skipped (either kind of core)."""
+    groups = gate.rejections_by_group()
+    return encoder.estimator_status(
+        t_s,
+        last.theta_std if last is not None else 0.0,
+        last.innovation if last is not None else 0.0,
+        groups["format"], groups["e2e"], groups["value"], skipped,
+    )  # fmt: skip
+
+
+def as_fd(frames: list[can.Message]) -> None:
+    """Mark our frames CAN FD with bit-rate switch (``outputs.fd``)."""
+    for msg in frames:
+        msg.is_fd = True
+        msg.bitrate_switch = True
+
+
 @dataclass(frozen=True)
 class CoreStats:
     """The core's counters since start (carried over a reload): what the daemon's stats line,
@@ -284,23 +317,13 @@ class GatewayCore:
         if self.estimates.due(t_s):
             estimate = self._estimate(t_s, gate.validity(t_s).status)
             self.last = estimate
-            out.append(self.encoder.road_estimate(
-                t_s, estimate.theta, estimate.mu_max, estimate.v_est_m_s,
-                estimate.friction_force_n, estimate.slip, estimate.status,
-            ))  # fmt: skip
+            out.append(road_estimate_frame(self.encoder, estimate))
         if self.status_frames.due(t_s):
-            groups = self.gate.rejections_by_group()
-            last = self.last
-            out.append(self.encoder.estimator_status(
-                t_s,
-                last.theta_std if last is not None else 0.0,
-                last.innovation if last is not None else 0.0,
-                groups["format"], groups["e2e"], groups["value"], self.estimates.skipped,
+            out.append(estimator_status_frame(
+                self.encoder, t_s, self.gate, self.last, self.estimates.skipped
             ))  # fmt: skip
         if self.outputs.fd:
-            for msg in out:
-                msg.is_fd = True
-                msg.bitrate_switch = True
+            as_fd(out)
         return out
 
     # -- internals --------------------------------------------------------------------------------

@@ -31,8 +31,11 @@ from roadest_can.gateway.core import (
     CoreStats,
     Estimate,
     OutputSchedule,
+    as_fd,
     carry_gate_counts,
     core_stats,
+    estimator_status_frame,
+    road_estimate_frame,
 )
 from roadest_can.protocol.codec import Encoder
 from roadest_can.protocol.gate import RejectReason
@@ -177,27 +180,17 @@ class VehicleCore:
         if self.estimates.due(t_s):
             estimate, condition = self._estimate(t_s)
             self.last, self.last_condition = estimate, condition
-            out.append(self.encoder.road_estimate(
-                t_s, estimate.theta, estimate.mu_max, estimate.v_est_m_s,
-                estimate.friction_force_n, estimate.slip, estimate.status,
-            ))  # fmt: skip
+            out.append(road_estimate_frame(self.encoder, estimate))
             out.append(self.encoder.road_condition(
                 t_s, condition.road_class.value, condition.confidence, condition.theta_age_s,
                 condition.tyre_force_n, condition.slip_driven,
             ))  # fmt: skip
         if self.status_frames.due(t_s):
-            groups = self.gate.rejections_by_group()
-            last = self.last
-            out.append(self.encoder.estimator_status(
-                t_s,
-                last.theta_std if last is not None else 0.0,
-                last.innovation if last is not None else 0.0,
-                groups["format"], groups["e2e"], groups["value"], self.estimates.skipped,
+            out.append(estimator_status_frame(
+                self.encoder, t_s, self.gate, self.last, self.estimates.skipped
             ))  # fmt: skip
         if self.outputs.fd:
-            for msg in out:
-                msg.is_fd = True
-                msg.bitrate_switch = True
+            as_fd(out)
         return out
 
     def csv_extra(self) -> list[str]:
