@@ -12,7 +12,7 @@ APT_PACKAGES := can-utils qemu-system-x86 busybox-static systemd gcc python3-dev
 CONTAINER_APT_PACKAGES := podman debootstrap
 SYSTEMD_APT_PACKAGES := debootstrap
 
-.PHONY: all venv deps sysdeps demo test test-unit test-vcan lint fuzz bench paper test-container \
+.PHONY: all venv venv-mf4 test-mf4 deps sysdeps demo test test-unit test-vcan lint fuzz bench paper test-container \
 	test-systemd clean
 
 all: test
@@ -42,6 +42,22 @@ $(COMPILED): $(STAMP) $(SOURCES)
 
 venv: $(STAMP) $(COMPILED)
 
+# MF4 logs need python-can's mf4 extra (asammdf), which makes `import can` import asammdf and
+# pandas (1.2 s more start-up for the daemon). So it lives in an overlay venv of its own: .venv's
+# packages plus asammdf, used only by the MF4 tests (make test runs them there).
+VENV_MF4 := .venv-mf4
+MF4_STAMP := $(VENV_MF4)/.installed
+$(MF4_STAMP): $(STAMP)
+	test -x $(VENV_MF4)/bin/python || $(PYTHON) -m venv $(VENV_MF4)
+	$(VENV_MF4)/bin/python -c 'import sysconfig, pathlib, sys; base = sys.argv[1]; \
+	  pathlib.Path(sysconfig.get_paths()["purelib"], "_roadest_base_venv.pth").write_text( \
+	  f"import site; site.addsitedir({base!r})\n")' \
+	  "$$($(PY) -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')"
+	$(VENV_MF4)/bin/python -m pip install --quiet 'python-can[mf4]>=4.3'
+	touch $@
+
+venv-mf4: $(MF4_STAMP)
+
 # Installs the Debian packages if a command is missing (root, or sudo when available).
 sysdeps:
 	@missing=""; \
@@ -70,9 +86,16 @@ demo: venv
 # one process each; the tests share no files or ports), the vcan tests after them in one session,
 # since they share one VM boot.
 TEST_WORKERS ?= auto
-test: deps lint
+test: deps lint venv-mf4
 	$(PY) -m pytest -q -n $(TEST_WORKERS) -m "not vcan and not podman and not systemd"
+	$(VENV_MF4)/bin/python -m pytest -q -n $(TEST_WORKERS) $(MF4_TESTS)
 	$(PY) -m pytest -q -m vcan
+
+# The log-format and LocalCluster fleet tests again with asammdf installed: MF4 logs recognised and
+# replayed by the fleet byte-identically to replay.
+MF4_TESTS := tests/fleet/test_logformat.py tests/fleet/test_local_cluster.py
+test-mf4: venv venv-mf4
+	$(VENV_MF4)/bin/python -m pytest -q -n $(TEST_WORKERS) $(MF4_TESTS)
 
 test-unit: venv
 	$(PY) -m pytest -q -n $(TEST_WORKERS) -m "not vcan and not podman and not systemd"
@@ -117,5 +140,5 @@ test-systemd: deps
 	$(PY) -m pytest -q -m systemd tests/systemd
 
 clean:
-	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache build *.egg-info
+	rm -rf $(VENV) $(VENV_MF4) .pytest_cache .mypy_cache .ruff_cache build *.egg-info
 	find roadest_can -name '*.so' -delete; rm -f roadest_can/_compiled_sources.json
