@@ -33,7 +33,7 @@ ROOT = Path(__file__).resolve().parents[2]
 #: epoch seconds of the first frame of the fleet's logs (2023-11-14 22:13:20 UTC)
 START_S = 1_700_000_000.0
 GOOD_CANDUMP = ("carA/paper.log", "carA/ice_patch.log.gz", "carB/traction.log")
-#: MF4 needs python-can's mf4 extra (asammdf): make test runs these tests again in .venv-mf4 (Makefile)
+#: MF4 needs python-can's mf4 extra (asammdf): make test runs these tests in .venv-mf4 too
 HAVE_MF4 = importlib.util.find_spec("asammdf") is not None
 FORMATS = ("carC/drive.asc", "carC/drive.blf", "carC/drive.trc", "carC/drive.csv",
            "carC/drive.blf.gz", "carC/blf_named.log")  # fmt: skip

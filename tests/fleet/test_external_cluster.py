@@ -1,6 +1,8 @@
 """A real cluster: ``dask scheduler`` and two ``dask worker`` processes on 127.0.0.1, a fleet
 with a corrupt log, and the worker replaying the longest log killed (SIGKILL) mid-task: the
-scheduler runs that task again on the other worker, and every output still equals replay's."""
+scheduler runs that task again on the other worker, and every output still equals replay's.
+On a scheduler that allows no failure the same kill is Dask's ``KilledWorker``: that log becomes
+a row with the error, the run goes on, and a rerun redoes only the logs without current outputs."""
 
 from __future__ import annotations
 
@@ -29,7 +31,11 @@ LONG_LOG_S = 90.0
 
 
 class Cluster:
-    def __init__(self, log_dir: Path) -> None:
+    def __init__(self, log_dir: Path, allowed_failures: int | None = None) -> None:
+        #: Dask's own setting, read from the scheduler's environment (default 3 retries)
+        self.env = dict(os.environ)
+        if allowed_failures is not None:
+            self.env["DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES"] = str(allowed_failures)
         self.address = f"tcp://127.0.0.1:{free_port()}"
         self.dashboard_port = free_port()
         self.log_dir = log_dir
@@ -63,7 +69,7 @@ class Cluster:
     def _spawn(self, name: str, *cmd: str) -> subprocess.Popen[bytes]:
         out = (self.log_dir / f"{name}.log").open("wb")
         self._files.append(out)
-        proc = subprocess.Popen(cmd, cwd=ROOT, stdout=out, stderr=subprocess.STDOUT)
+        proc = subprocess.Popen(cmd, cwd=ROOT, stdout=out, stderr=subprocess.STDOUT, env=self.env)
         self.procs.append(proc)
         return proc
 
@@ -85,14 +91,25 @@ class Cluster:
             file.close()
 
 
-@pytest.fixture(scope="module")
-def cluster(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Cluster]:
-    cluster = Cluster(tmp_path_factory.mktemp("cluster"))
+def _cluster(log_dir: Path, allowed_failures: int | None = None) -> Iterator[Cluster]:
+    cluster = Cluster(log_dir, allowed_failures)
     try:
         cluster.wait_for_workers(2)
         yield cluster
     finally:
         cluster.close()
+
+
+@pytest.fixture(scope="module")
+def cluster(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Cluster]:
+    yield from _cluster(tmp_path_factory.mktemp("cluster"))
+
+
+@pytest.fixture
+def strict_cluster(tmp_path: Path) -> Iterator[Cluster]:
+    """A scheduler that gives up on a task the first time its worker dies."""
+    (tmp_path / "strict_cluster").mkdir()
+    yield from _cluster(tmp_path / "strict_cluster", allowed_failures=0)
 
 
 @pytest.fixture(scope="module")
@@ -114,8 +131,8 @@ def fleet(fleet_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
 _executing = lambda dask_worker: [str(ts.key) for ts in dask_worker.state.executing]  # noqa: E731
 
 
-def test_fleet_on_a_cluster_survives_a_killed_worker(cluster, fleet, references, tmp_path):
-    out = tmp_path / "out"
+def _fleet_killing_the_long_logs_worker(cluster: Cluster, fleet: Path, out: Path) -> str:
+    """Run the fleet on ``cluster``, SIGKILL the worker while it replays the long log; stderr."""
     fleet_proc = subprocess.Popen(
         [sys.executable, "-m", "roadest_can", "fleet", str(fleet), "--out", str(out),
          "--scheduler", cluster.address],
@@ -133,9 +150,15 @@ def test_fleet_on_a_cluster_survives_a_killed_worker(cluster, fleet, references,
                     break
             else:
                 time.sleep(0.02)
-    stdout, stderr = fleet_proc.communicate(timeout=180)
+    _, stderr = fleet_proc.communicate(timeout=180)
     assert killed is not None, f"the long log's task was never seen running:\n{stderr}"
     assert fleet_proc.returncode == 0, stderr
+    return stderr
+
+
+def test_fleet_on_a_cluster_survives_a_killed_worker(cluster, fleet, references, tmp_path):
+    out = tmp_path / "out"
+    stderr = _fleet_killing_the_long_logs_worker(cluster, fleet, out)
     dead = [w for w in cluster.workers if w.poll() is not None]
     assert len(dead) == 1 and dead[0].returncode == -signal.SIGKILL
     link = f"http://127.0.0.1:{cluster.dashboard_port}/status"
@@ -157,3 +180,33 @@ def test_fleet_on_a_cluster_survives_a_killed_worker(cluster, fleet, references,
         assert (out_dir / ESTIMATES_CSV).read_bytes() == csv_out, name
     # the killed attempt's temporary files were cleared by the attempt that finished
     assert not list((out / "logs").rglob(f"*{TEMP_MARK}*"))
+
+
+def test_a_log_whose_worker_dies_past_the_retries_is_a_row_with_killed_worker(
+    strict_cluster, fleet, references, tmp_path
+):
+    out = tmp_path / "out"
+    stderr = _fleet_killing_the_long_logs_worker(strict_cluster, fleet, out)
+    assert re.search(r"5 logs: 3 replayed, 0 reused \(outputs current\), 2 failed", stderr), stderr
+    table = pd.read_parquet(out / "fleet.parquet").set_index("source")
+    long_error = table.loc[str(fleet / "carD/long.log"), "error"]
+    assert long_error.startswith("KilledWorker: "), long_error
+    assert ":5000: " in table.loc[str(fleet / CORRUPT), "error"]
+    for name in GOOD_CANDUMP:
+        log_out, csv_out = references[name]
+        assert (output_dir(out, fleet / name) / ESTIMATES_LOG).read_bytes() == log_out, name
+        assert (output_dir(out, fleet / name) / ESTIMATES_CSV).read_bytes() == csv_out, name
+    assert not (output_dir(out, fleet / "carD/long.log") / ESTIMATES_LOG).exists()
+
+    # the rerun, on the surviving worker, redoes the long log and reuses the three others
+    rerun = subprocess.run(
+        [sys.executable, "-m", "roadest_can", "fleet", str(fleet), "--out", str(out),
+         "--scheduler", strict_cluster.address],
+        cwd=ROOT, capture_output=True, text=True, timeout=180,
+    )  # fmt: skip
+    assert rerun.returncode == 0, rerun.stderr
+    assert re.search(r"5 logs: 1 replayed, 3 reused \(outputs current\), 1 failed", rerun.stderr)
+    table = pd.read_parquet(out / "fleet.parquet").set_index("source")
+    assert pd.isna(table.loc[str(fleet / "carD/long.log"), "error"])
+    log_out, _ = replay_reference(fleet / "carD/long.log", tmp_path / "ref")
+    assert (output_dir(out, fleet / "carD/long.log") / ESTIMATES_LOG).read_bytes() == log_out
