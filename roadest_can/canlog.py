@@ -187,12 +187,18 @@ def iter_log(
     log_format = _detect(path)
     if log_format.kind is logformat.LogKind.CANDUMP:
         try:
-            with logformat.open_text(path, log_format) as file:
+            with _open_candump(path, log_format) as file:
                 yield from iter_candump(file, ids, counts, str(path))
         except (OSError, EOFError, zlib.error) as exc:  # a truncated or damaged gzip stream too
             raise InputFileError(path, _describe(exc), counts.line or None) from None
         return
     yield from _iter_python_can(path, log_format, counts)
+
+
+def _open_candump(path: Path, log_format: logformat.LogFormat) -> TextIO:
+    if stat.S_ISFIFO(path.stat().st_mode):
+        return logformat.open_fifo_text(path)
+    return logformat.open_text(path, log_format)
 
 
 def _detect(path: Path) -> logformat.LogFormat:

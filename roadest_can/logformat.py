@@ -15,7 +15,9 @@ from __future__ import annotations
 
 import enum
 import gzip
+import os
 import re
+import select
 import zlib
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -24,7 +26,7 @@ from typing import Any, TextIO
 
 import can
 
-from roadest_can.errors import ConfigError
+from roadest_can.errors import ConfigError, InputFileError
 
 #: bytes read to recognise a file (after decompression)
 SNIFF_BYTES = 4096
@@ -120,6 +122,28 @@ def detect(path: str | Path) -> LogFormat:
     if kind is None:
         raise ConfigError(path, "log format", "not a CAN log python-can reads (unknown content)")
     return LogFormat(kind, gzipped)
+
+
+#: s a FIFO's reader waits for the first bytes from a writer before it gives up
+FIFO_WAIT_S = 5.0
+
+
+def open_fifo_text(path: str | Path, wait_s: float = FIFO_WAIT_S) -> TextIO:
+    """A text stream of the FIFO at ``path`` (``candump -L > fifo``), once a writer has sent its
+    first bytes. A plain ``open`` of a FIFO blocks until a writer opens it, for ever if none
+    does; here it is opened without blocking, and :class:`InputFileError` is raised when nothing
+    has arrived after ``wait_s``. A writer that ends without writing is an empty log."""
+    fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
+    try:
+        poller = select.poll()
+        poller.register(fd, select.POLLIN)
+        if not poller.poll(max(0.0, wait_s) * 1000.0):
+            raise InputFileError(path, f"FIFO: no writer sent anything within {wait_s:g} s")
+        os.set_blocking(fd, True)
+        return os.fdopen(fd, "r", encoding="ascii", errors="replace")
+    except BaseException:
+        os.close(fd)
+        raise
 
 
 def open_text(path: str | Path, fmt: LogFormat) -> TextIO:
