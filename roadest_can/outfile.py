@@ -60,6 +60,13 @@ def check_output(option: str, path: Path) -> None:
         raise UsageError(option, f"{path}: {parent} is not a directory")
     if not os.access(parent, os.W_OK | os.X_OK):
         raise UsageError(option, f"{path}: cannot write in directory {parent} (permission denied)")
+    try:  # root passes os.access everywhere: a read-only mount or /proc shows only on creation
+        with tempfile.TemporaryFile(dir=parent, prefix=f".{path.name}.check-"):
+            pass
+    except OSError as exc:
+        raise UsageError(
+            option, f"{path}: cannot write in directory {parent} ({exc.strerror})"
+        ) from None
     if path.exists() and not os.access(path, os.W_OK):
         raise UsageError(option, f"{path} exists and is read-only")
 

@@ -20,6 +20,7 @@ from roadest_can.estimators.config import EstimatorConfig
 from roadest_can.experiments.ki_table import write_ki_table
 from roadest_can.experiments.tune_ki import noise_grid, tune_table
 from roadest_can.experiments.tuning import GainSearch
+from roadest_can.outfile import check_outputs
 from roadest_can.physics.params import load_vehicle_params
 from roadest_can.physics.scenario import load_scenario
 from roadest_can.resources import data_root
@@ -88,6 +89,7 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError("command line", "--R", "noise variances must be > 0")
     seeds = list(range(args.first_seed, args.first_seed + args.seeds))
     out = args.out or data_root() / "configs" / "ki_table.yaml"
+    check_outputs([("--out", out), ("--plot", args.plot)])  # before minutes of tuning, not after
     command = _command_line(args)
     base = EstimatorConfig(kind="pi_ekf", sensitivity=args.sensitivity, K_I=1.0)
     search = GainSearch(args.log10_min, args.log10_max, scan_points=13)

@@ -63,6 +63,30 @@ def test_read_only_directory(work: Path) -> None:
         ro.chmod(0o755)
 
 
+@pytest.mark.skipif(not Path("/proc/self").is_dir(), reason="needs Linux's /proc")
+def test_directory_nobody_can_create_files_in_is_refused_before_the_run(work: Path) -> None:
+    """/proc passes os.access for root, but no file can be made in it: the check creates one."""
+    result = run_cli(["replay", "in.log", "--out", "/proc/est.log"], work)
+    assert_one_line_error(result, "--out: /proc/est.log: cannot write in directory /proc")
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["--out", "sub"], "--out: sub is a directory"),
+        (["--out", "nodir/ki.yaml"], "--out: nodir/ki.yaml: directory nodir does not exist"),
+        (["--out", "ki.yaml", "--plot", "ki.yaml"], "--plot: ki.yaml is also --out"),
+        (["--out", "ki.yaml", "--plot", "nodir/k.png"], "--plot: nodir/k.png: directory nodir"),
+    ],
+)
+def test_tune_checks_its_outputs_before_tuning(work: Path, args: list[str], needle: str) -> None:
+    (work / "sub").mkdir()
+    before = digests(work)
+    result = run_cli(["tune", "--points", "2", "--seeds", "1", *args], work, timeout_s=30.0)
+    assert_one_line_error(result, "roadest-can tune: error:", needle)
+    assert digests(work) == before
+
+
 def test_existing_output_replaced_only_when_complete(work: Path, config) -> None:
     out = work / "est.log"
     out.write_text("the previous estimates\n")
