@@ -117,7 +117,7 @@ lint: venv
 	$(VENV)/bin/mypy
 
 bench: venv
-	$(PY) benchmarks/run.py --out benchmarks/results.json
+	$(PY) benchmarks/run.py --out benchmarks/results.json --report docs/results/benchmarks.md
 
 paper: venv
 	$(VENV)/bin/roadest-can paper --out docs/results

@@ -1,6 +1,7 @@
 """Runs the benchmarks of the product against its peers and writes ``results.json``.
 
-    .venv/bin/python benchmarks/run.py --out benchmarks/results.json    (make bench, ~15 min)
+    .venv/bin/python benchmarks/run.py --out benchmarks/results.json \
+        --report docs/results/benchmarks.md                               (make bench, ~15 min)
     .venv/bin/python benchmarks/run.py --quick --out /tmp/quick.json      (under a minute)
 
 Sections (``--section``, default all): ``estimator`` (figure 1), ``codec`` (2), ``replay`` (3),
@@ -8,8 +9,9 @@ Sections (``--section``, default all): ``estimator`` (figure 1), ``codec`` (2), 
 ``fleet`` (5, the fleet on Dask; needs the [fleet] extra). A run of some sections into an existing
 ``--out`` file replaces only their entries (each with the machine facts of its own run).
 Every figure is measured side by side with its baseline in the same run and reported with the
-ratio; fast paths are checked against the reference paths in the same run. docs/performance.md
-explains the figures.
+ratio; fast paths are checked against the reference paths in the same run. ``--report`` renders
+the results (all of them, after a partial run's update) as docs/results/benchmarks.md
+(benchmarks/report.py); docs/performance.md explains the figures.
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from benchmarks import codec, estimator_step, fleet_bench, live_bench, replay_bench  # noqa: E402
+from benchmarks import codec, estimator_step, fleet_bench, live_bench, replay_bench, report  # noqa: E402
 from benchmarks.common import ROOT, machine_info  # noqa: E402
 
 SECTIONS = {
@@ -73,6 +75,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true", help="small sizes (a test runs this)")
     parser.add_argument("--section", action="append", choices=sorted(SECTIONS),
                         help="run only these sections (repeatable)")  # fmt: skip
+    parser.add_argument("--report", type=Path, help="also render the results as this Markdown")
     parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     sections = args.section or list(SECTIONS)
@@ -92,6 +95,8 @@ def main(argv: list[str] | None = None) -> int:
         args.out.write_text(text + "\n")
     else:
         print(text)
+    if args.report:
+        report.write(results, args.report, str(args.out) if args.out else "the printed results")
     return 0
 
 

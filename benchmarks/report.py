@@ -1,0 +1,287 @@
+"""Renders ``benchmarks/results.json`` as the table of measured figures in ``docs/``.
+
+    .venv/bin/python benchmarks/report.py benchmarks/results.json docs/results/benchmarks.md
+
+``make bench`` runs it after the benchmarks (``run.py --report``), so the figures in the docs are
+the ones of the committed run and never copied by hand; ``tests/bench/test_report.py`` checks that
+the committed Markdown is the rendering of the committed JSON. ``docs/performance.md`` explains
+what each figure measures and how.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+Section = dict[str, Any]
+
+
+@dataclass(frozen=True)
+class Row:
+    """One figure of a section: what it is, the measured value, its baseline and target."""
+
+    label: str
+    value: Callable[[Section], str]
+    baseline: Callable[[Section], str] = lambda _: ""
+    target: str = ""
+    met: Callable[[Section], bool | None] = lambda _: None
+
+
+def _us(x: float) -> str:
+    return f"{x:.2f} µs" if x < 10 else f"{x:.1f} µs"
+
+
+def _pct(x: float) -> str:
+    return f"{100 * x:.1f} %"
+
+
+def _step(name: str) -> Row:
+    return Row(
+        f"{name} step (predict + update)",
+        lambda s: _us(s["estimators"][name]["step_us"]),
+        lambda s: (
+            f"filterpy EKF {_us(s['estimators']['filterpy_ekf']['step_us'])} "
+            f"(ratio {s['estimators'][name]['ratio_to_filterpy']:.3f})"
+        ),
+    )
+
+
+ROWS: dict[str, list[Row]] = {
+    "estimator": [
+        Row(
+            "PI-EKF step (predict + update)",
+            lambda s: _us(s["estimators"]["pi_ekf"]["step_us"]),
+            lambda s: (
+                f"filterpy EKF, same equations: {_us(s['estimators']['filterpy_ekf']['step_us'])}"
+                f" (ratio {s['estimators']['pi_ekf']['ratio_to_filterpy']:.3f})"
+            ),
+            "≤ 0.2 of filterpy, identical estimates",
+            lambda s: s["target_met"],
+        ),
+        Row(
+            "PI-EKF estimates against filterpy",
+            lambda s: (
+                f"max abs diff θ {s['agreement']['theta_max_abs_diff_vs_filterpy']:.1e}, "
+                f"state {s['agreement']['state_max_abs_diff_vs_filterpy']:.1e} over "
+                f"{s['agreement']['steps']:.0f} steps"
+            ),
+        ),
+        _step("change_ekf"),
+        _step("passivity"),
+        _step("augmented_ekf"),
+        Row(
+            "vehicle estimator step",
+            lambda s: _us(s["estimators"]["vehicle"]["step_us"]),
+            lambda s: f"PI-EKF {_us(s['estimators']['pi_ekf']['step_us'])}",
+        ),
+    ],
+    "codec": [
+        Row(
+            "gate, one WheelSpeed (decode, E2E, counter, freshness, range)",
+            lambda s: _us(s["gate_wheel_speed_us"]),
+            lambda s: (
+                f"bare cantools decode {_us(s['cantools_decode_us'])} "
+                f"(ratio {s['gate_ratio_to_cantools_decode']:.2f})"
+            ),
+            "≤ 1.5x cantools decode",
+            lambda s: s["target_met"],
+        ),
+        Row(
+            "encode one RoadEstimate (range, encode, counter, CRC)",
+            lambda s: _us(s["encode_road_estimate_us"]),
+            lambda s: (
+                f"bare cantools encode {_us(s['cantools_encode_us'])} "
+                f"(ratio {s['encode_ratio_to_cantools_encode']:.2f})"
+            ),
+        ),
+    ],
+    "replay": [
+        Row(
+            "replay of the generated hour, `roadest-can replay`",
+            lambda s: (
+                f"{s['long_log']['wall_s']:.1f} s for {s['long_log']['duration_s']:.0f} s "
+                f"of log ({s['long_log']['frames'] / 1e6:.2f} M frames): "
+                f"{s['long_log']['speedup_vs_real_time']:.0f}x real time"
+            ),
+            target="≤ 36 s (100x real time)",
+            met=lambda s: s["long_log"]["target_met"],
+        ),
+        Row(
+            "replay beside the python-can + cantools + filterpy pipeline, same log",
+            lambda s: (
+                f"{s['side_by_side']['ours_default_s']:.2f} s (default estimator "
+                f"{s['side_by_side']['default_estimator']}), PI-EKF "
+                f"{s['side_by_side']['ours_pi_ekf_s']:.2f} s"
+            ),
+            lambda s: (
+                f"pipeline {s['side_by_side']['pipeline_s']:.2f} s: "
+                f"{s['side_by_side']['speedup_default_vs_pipeline']:.1f}x faster"
+            ),
+            "≥ 5x the pipeline",
+            lambda s: s["side_by_side"]["target_met"],
+        ),
+        Row(
+            "compiled build against its sources interpreted",
+            lambda s: (
+                f"{s['compiled_vs_interpreted']['compiled_wall_s']:.2f} s "
+                f"({s['compiled_vs_interpreted']['compiled_modules']} of "
+                f"{s['compiled_vs_interpreted']['of_modules']} modules compiled)"
+            ),
+            lambda s: (
+                f"interpreted {s['compiled_vs_interpreted']['interpreted_wall_s']:.2f} s "
+                f"({s['compiled_vs_interpreted']['speedup']:.1f}x)"
+            ),
+            "byte-identical outputs",
+            lambda s: s["compiled_vs_interpreted"]["outputs_identical"],
+        ),
+        Row(
+            "candump reader alone",
+            lambda s: f"{s['side_by_side']['reader_ours_us_per_frame']:.2f} µs a frame",
+            lambda s: f"can.LogReader {s['side_by_side']['reader_python_can_us_per_frame']:.2f} µs",
+        ),
+        Row(
+            "peak RSS of replay, short log against the hour",
+            lambda s: (
+                f"{s['memory']['short_max_rss_mb']:.0f} MB / "
+                f"{s['memory']['long_max_rss_mb']:.0f} MB"
+            ),
+            target="flat",
+            met=lambda s: s["memory"]["ratio_long_to_short"] <= 1.1,
+        ),
+    ],
+    "live": [
+        Row(
+            "live, 1 kHz loop, 2 kHz input: CPU share of one core (median run)",
+            lambda s: (
+                f"{_pct(s['main_runs']['loop']['cpu_share_median'])} (runs "
+                + ", ".join(_pct(x) for x in s["main_runs"]["loop"]["cpu_share_each"])
+                + ")"
+            ),
+            lambda s: (
+                f"receive thread {_pct(s['main_runs']['thread']['cpu_share_median'])}; "
+                f"a loop that only sleeps {_pct(s['idle_1khz_loop']['cpu_share_of_one_core'])}"
+            ),
+            "≤ 10 %",
+            lambda s: s["targets"]["cpu_share <= 0.10 (median run)"],
+        ),
+        Row(
+            "live loop lateness p99 (median run)",
+            lambda s: f"{s['main_runs']['loop']['lateness_p99_us_median']:.0f} µs",
+            lambda s: f"a loop that only sleeps {s['idle_1khz_loop']['lateness_p99_us']:.0f} µs",
+            "< 200 µs",
+            lambda s: s["targets"]["lateness p99 < 200 us (median run)"],
+        ),
+        Row(
+            "WheelSpeed to the next RoadEstimate",
+            lambda s: (
+                f"p50 {s['main']['latency_ms']['speed_to_next_estimate_p50']:.1f} ms, "
+                f"p99 {s['main']['latency_ms']['speed_to_next_estimate_p99']:.1f} ms"
+            ),
+        ),
+        Row(
+            "input absorbed without a drop (inputs + foreign)",
+            lambda s: f"{s['max_total_rate_absorbed_hz']:.0f} frames/s",
+            target="> 8 000 frames/s",
+            met=lambda s: s["targets"]["absorbed > 8000 frames/s"],
+        ),
+        Row("native vcan", lambda s: str(s["native_vcan"])),
+    ],
+    "fleet": [
+        Row(
+            "fleet on Dask: 2 workers against 1",
+            lambda s: f"{s['scaling_2_vs_1']:.2f}x ({s['logs']} logs of {s['log_s']:.0f} s)",
+            lambda s: (
+                f"{s['workers_1']['log_hours_per_wall_minute']:.2f} → "
+                f"{s['workers_2']['log_hours_per_wall_minute']:.2f} h of log a minute"
+            ),
+            "≥ 1.8x",
+            lambda s: s["scaling_target_met"],
+        ),
+        Row(
+            "Dask's overhead per log",
+            lambda s: (
+                f"{s['dask_overhead_per_log_s']:.3f} s "
+                f"({_pct(s['dask_overhead_fraction_of_log_replay'])} of a log's replay)"
+            ),
+            target="< 5 %",
+            met=lambda s: s["overhead_target_met"],
+        ),
+    ],
+}
+
+
+def _cell(fn: Callable[[Section], Any], section: Section) -> Any:
+    try:
+        return fn(section)
+    except (KeyError, TypeError, IndexError):  # a figure this run did not measure
+        return None
+
+
+def _met(flag: bool | None) -> str:
+    return "" if flag is None else ("yes" if flag else "**no**")
+
+
+def _rows(results: dict[str, Any]) -> Iterator[str]:
+    sections: dict[str, Section] = results.get("sections", {})
+    for name, section in sections.items():
+        rows = ROWS.get(name)
+        if rows is None:  # a section without a curated table: its targets as recorded
+            for key, value in section.items():
+                if "target" in key and isinstance(value, bool):
+                    yield f"| {name}: {key} | | | | {_met(value)} |"
+            continue
+        for row in rows:
+            value = _cell(row.value, section)
+            if value is None:
+                continue
+            baseline = _cell(row.baseline, section) or ""
+            yield (
+                f"| {row.label} | {value} | {baseline} | {row.target} | "
+                f"{_met(_cell(row.met, section))} |"
+            )
+
+
+def render(results: dict[str, Any], source: str = "benchmarks/results.json") -> str:
+    machine = results.get("machine", {})
+    versions = ", ".join(f"{k} {v}" for k, v in machine.get("versions", {}).items())
+    load = machine.get("load_average_1_5_15") or [float("nan")]
+    lines = [
+        "# Measured figures (generated)",
+        "",
+        f"Rendered from `{source}` by `benchmarks/report.py` (`make bench`); do not edit by",
+        "hand. What each figure measures and how: [performance.md](../performance.md).",
+        "",
+        f"Machine: {machine.get('cpu_model', '?')}, {machine.get('cores', '?')} cores, "
+        f"Python {machine.get('python', '?')}, {versions}; {machine.get('roadest_can', '')}; "
+        f"load average {load[0]:.1f} at the start."
+        + (" **Quick run** (small sizes)." if results.get("quick") else ""),
+        "",
+        "| figure | measured | baseline | target | met |",
+        "|---|---|---|---|---|",
+        *_rows(results),
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def write(results: dict[str, Any], path: Path, source: str = "benchmarks/results.json") -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(render(results, source), encoding="utf-8")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("results", type=Path, help="results JSON of benchmarks/run.py")
+    parser.add_argument("out", type=Path, help="Markdown to write")
+    args = parser.parse_args(argv)
+    write(json.loads(args.results.read_text()), args.out, str(args.results))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
