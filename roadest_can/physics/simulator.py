@@ -12,7 +12,7 @@ about -150 .. -1000 1/s on this model (``lambda*h`` at most 0.5 at the default 0
 RK4's stability limit of 2.8). Over the 12 s paper scenario the default substep is within 3e-8 of
 each state's scale (max |x_i|) of a DOP853 run at rtol 1e-12, and within 4e-7 of
 ``solve_ivp(method="LSODA", rtol=1e-9, atol=1e-12)``, which is LSODA's own error
-(``tests/core/test_plant_accuracy.py`` checks 1e-6). At 1 ms the error grows to 6e-7 (in z, after
+(``tests/physics/test_plant_accuracy.py`` checks 1e-6). At 1 ms the error grows to 6e-7 (in z, after
 the theta step); 0.25 ms gives 2e-9 at 1.5 times the cost.
 
 **Brake.** The bare equations let a brake torque (``u < 0``) drive the wheel backwards once it
@@ -41,7 +41,7 @@ from roadest_can.physics.scenario import Scenario
 
 log = logging.getLogger(__name__)
 
-#: s, default largest RK4 substep (accuracy measured in tests/core/test_plant_accuracy.py)
+#: s, default largest RK4 substep (accuracy measured in tests/physics/test_plant_accuracy.py)
 DEFAULT_MAX_SUBSTEP_S = 5e-4
 #: m/s, floor of the reference speed in :attr:`WheelPlant.slip` (0 slip at standstill)
 SLIP_SPEED_FLOOR_M_S = 1e-3
