@@ -37,7 +37,7 @@ import numpy as np
 
 from benchmarks.common import OUT_DIR, paper_frames
 from roadest_can.gateway.assembly import build_core
-from roadest_can.gateway.config import load_gateway_config
+from roadest_can.gateway.config import ReceiveMode, load_gateway_config
 from roadest_can.gateway.daemon import GatewayDaemon
 from roadest_can.gateway.scheduler import DeadlineScheduler, set_timer_slack
 
@@ -109,7 +109,8 @@ def run_once(
     base = load_gateway_config()
     config = dataclasses.replace(
         base,
-        bus=dataclasses.replace(base.bus, interface="virtual", channel=channel, receive=receive),
+        bus=dataclasses.replace(base.bus, interface="virtual", channel=channel,
+                                receive=ReceiveMode(receive)),
         loop=dataclasses.replace(base.loop, stats_interval_s=0.0),
         state=dataclasses.replace(base.state, file=None,
                                   status_file=str(OUT_DIR / f"live-status-{tag}.json")),

@@ -26,8 +26,8 @@ state:
 
 vehicle: null                 # vehicle parameter YAML; default configs/vehicle.yaml
 
-estimator:                    # roadest_can/estimators/config.py
-  kind: change_ekf          # PI-EKF in spirit, theta as a state + road-change detector (docs/estimators.md); pi_ekf = the paper's
+estimator:                    # roadest_can/estimators/config.py (docs/estimators.md)
+  kind: change_ekf            # the default: theta as an EKF state + road-change detector; pi_ekf = the paper's
   noise_variance: 0.1         # R of the wheel-speed measurement, (rad/s)^2; K_I from configs/ki_table.yaml
 
 inputs:                       # roadest_can/gateway/inputs.py

@@ -30,6 +30,7 @@ from roadest_can.physics.scenario import Scenario
 from roadest_can.protocol.codec import decode_frame
 from roadest_can.protocol.status import Status
 from roadest_can.scoring import Score, ThetaScorer
+from roadest_can.typed_config import as_mapping
 
 log = logging.getLogger(__name__)
 
@@ -145,7 +146,7 @@ def run_demo(
     document = {
         "scenario": scenario.name,
         "bus": f"{interface}:{channel}",
-        "estimator": dict(config.estimator),
+        "estimator": as_mapping(config.estimator),
         "score": dataclasses.asdict(score),
         "frames": {
             "truth": len(rec.truth),

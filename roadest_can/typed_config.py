@@ -1,12 +1,15 @@
 """Build frozen dataclasses from YAML mappings, with errors that name the file, the key and why.
 
 Flat, explicit and small: every field of the dataclass is a key; nested dataclasses are nested
-mappings; ``float`` fields accept ints; unknown keys are errors (a typo must not be ignored).
+mappings; ``float`` fields accept ints; an ``enum.Enum`` field takes one of its values; unknown
+keys are errors (a typo must not be ignored). A field whose type depends on its contents (a
+section that is one of several dataclasses) names its parser in its metadata (:data:`PARSE`).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import enum
 import math
 import types
 import typing
@@ -17,6 +20,9 @@ from roadest_can import yamlfile
 from roadest_can.errors import ConfigError
 
 T = TypeVar("T")
+
+#: ``field(metadata={PARSE: parse})``: ``parse(value, source, key)`` builds that field's value
+PARSE = "parse"
 
 
 def load_yaml(path: str | Path) -> Any:
@@ -35,6 +41,14 @@ def _convert(value: Any, hint: Any, source: object, key: str) -> Any:
         return _convert(value, inner, source, key)
     if dataclasses.is_dataclass(hint) and isinstance(hint, type):
         return build(hint, value, source, key)
+    if isinstance(hint, type) and issubclass(hint, enum.Enum):
+        if isinstance(value, hint):
+            return value
+        try:
+            return hint(value)
+        except ValueError:
+            choices = ", ".join(str(member.value) for member in hint)
+            raise ConfigError(source, key, f"{value!r} is not one of: {choices}") from None
     if hint is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ConfigError(source, key, f"expected a number, got {value!r}")
@@ -85,7 +99,11 @@ def build(cls: type[T], mapping: Any, source: object, prefix: str = "") -> T:
     for name in fields:
         if name in mapping:
             key = f"{prefix}.{name}" if prefix else name
-            values[name] = _convert(mapping[name], hints[name], source, key)
+            parse = fields[name].metadata.get(PARSE)
+            if parse is not None:
+                values[name] = parse(mapping[name], source, key)
+            else:
+                values[name] = _convert(mapping[name], hints[name], source, key)
     try:
         return cls(**values)
     except ConfigError as exc:
@@ -93,3 +111,17 @@ def build(cls: type[T], mapping: Any, source: object, prefix: str = "") -> T:
         raise ConfigError(source, item, exc.problem) from None
     except (TypeError, ValueError) as exc:
         raise ConfigError(source, where, str(exc)) from None
+
+
+def as_mapping(config: Any) -> Any:
+    """The plain mapping (lists, strings, numbers) a config dataclass is built from: the inverse
+    of :func:`build`, for writing a config out (JSON, YAML) or hashing it."""
+    if dataclasses.is_dataclass(config) and not isinstance(config, type):
+        return {f.name: as_mapping(getattr(config, f.name)) for f in dataclasses.fields(config)}
+    if isinstance(config, enum.Enum):
+        return config.value
+    if isinstance(config, (tuple, list)):
+        return [as_mapping(v) for v in config]
+    if isinstance(config, dict):
+        return {k: as_mapping(v) for k, v in config.items()}
+    return config

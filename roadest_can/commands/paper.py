@@ -17,8 +17,8 @@ from pathlib import Path
 
 from roadest_can.argtypes import positive_int, seed
 from roadest_can.errors import ConfigError
-from roadest_can.estimators.config import EstimatorConfig
-from roadest_can.experiments.ki_table import load_ki_table, write_ki_table
+from roadest_can.estimators.config import EstimatorConfig, EstimatorKind, PiEkfGains
+from roadest_can.estimators.ki_table import load_ki_table, write_ki_table
 from roadest_can.experiments.paper import (
     BEYOND,
     COMPARISON_SCENARIOS,
@@ -91,7 +91,8 @@ def run(args: argparse.Namespace) -> int:
     if args.retune:
         table, _ = tune_table(
             load_scenario("paper"), load_vehicle_params(), noise_grid(), range(5),
-            base=EstimatorConfig(kind="pi_ekf", K_I=1.0), workers=args.workers,
+            base=EstimatorConfig(EstimatorKind.PI_EKF, pi_ekf=PiEkfGains(K_I=1.0)),
+            workers=args.workers,
             command="roadest-can paper --retune (5 seeds, 13 R)",
         )  # fmt: skip
         write_ki_table(table, out / "ki_table.yaml")

@@ -16,8 +16,8 @@ from pathlib import Path
 
 from roadest_can.argtypes import finite_float, positive_float, positive_int, seed
 from roadest_can.errors import ConfigError
-from roadest_can.estimators.config import EstimatorConfig
-from roadest_can.experiments.ki_table import write_ki_table
+from roadest_can.estimators.config import EstimatorConfig, EstimatorKind, PiEkfGains, Sensitivity
+from roadest_can.estimators.ki_table import write_ki_table
 from roadest_can.experiments.tune_ki import noise_grid, tune_table
 from roadest_can.experiments.tuning import GainSearch
 from roadest_can.physics.params import load_vehicle_params
@@ -57,7 +57,9 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--log10-max", type=finite_float, default=1.0, help="search bound of log10 K_I"
     )
-    parser.add_argument("--sensitivity", choices=("signed", "paper"), default="signed")
+    parser.add_argument(
+        "--sensitivity", choices=[s.value for s in Sensitivity], default=Sensitivity.SIGNED.value
+    )
     parser.set_defaults(func=run)
 
 
@@ -89,7 +91,8 @@ def run(args: argparse.Namespace) -> int:
     seeds = list(range(args.first_seed, args.first_seed + args.seeds))
     out = args.out or data_root() / "configs" / "ki_table.yaml"
     command = _command_line(args)
-    base = EstimatorConfig(kind="pi_ekf", sensitivity=args.sensitivity, K_I=1.0)
+    gains = PiEkfGains(K_I=1.0, sensitivity=Sensitivity(args.sensitivity))
+    base = EstimatorConfig(kind=EstimatorKind.PI_EKF, pi_ekf=gains)
     search = GainSearch(args.log10_min, args.log10_max, scan_points=13)
     table, found = tune_table(
         scenario, params, rs, seeds, base=base, search=search, workers=args.workers,

@@ -1,11 +1,18 @@
-"""Typed estimator configuration and the factory that builds an estimator from it.
+"""Typed estimator configuration, and the registry that builds an estimator from it.
 
-``kind`` selects the estimator: ``pi_ekf`` (the paper's, with the sign-correct integral term by
-default), ``passivity`` (the reconstructed baseline of the paper's ref. [1]), ``augmented_ekf``
-(theta as a random-walk state) and ``adaptive_ekf`` (beyond the paper: the augmented EKF with an
-innovation-driven theta process noise, see :mod:`roadest_can.estimators.adaptive_ekf`) and
-``change_ekf`` (beyond the paper: augmented EKF with a CUSUM road-change detector and an
-innovation-based noise estimate, :mod:`roadest_can.estimators.change_ekf`).
+``kind`` (:class:`EstimatorKind`) selects the estimator: ``change_ekf`` (the default, beyond the
+paper: theta as an EKF state with a CUSUM road-change detector and an innovation-based noise
+estimate, :mod:`roadest_can.estimators.change_ekf`), ``pi_ekf`` (the paper's, with the
+sign-correct integral term by default), ``passivity`` (the reconstructed baseline of the paper's
+ref. [1]), ``augmented_ekf`` (theta as a random-walk state) and ``adaptive_ekf`` (the augmented
+EKF with an innovation-driven theta process noise, :mod:`roadest_can.estimators.adaptive_ekf`).
+
+The settings every filter shares (the measurement noise, the model's process noise, theta's
+start and bounds, observability and confidence) are :class:`EstimatorConfig`'s own fields; the
+settings of one estimator are its group, a nested mapping named after it (``pi_ekf:``,
+``augmented_ekf:``, ``adaptive_ekf:``, ``passivity:``, ``change:``). The flat keys of earlier
+configs (``K_I``, ``q_theta``, ``adaptive_gate``, ...) are still read, into the groups that use
+them (:data:`FLAT_KEYS`).
 
 Every gain is rate independent: ``K_I`` is per the paper's 1 ms sample and scaled by the actual
 measurement interval, process noises are continuous-time spectral densities, observer gains are
@@ -14,7 +21,10 @@ continuous-time. The same config therefore works at 1 kHz, 100 Hz or irregular r
 
 from __future__ import annotations
 
+import dataclasses
+import enum
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -22,15 +32,98 @@ from roadest_can.errors import ConfigError
 from roadest_can.estimators.augmented_ekf import AugmentedEkf
 from roadest_can.estimators.base import Estimator
 from roadest_can.estimators.change_ekf import ChangeEkf
+from roadest_can.estimators.ki_table import load_ki_table
 from roadest_can.estimators.passivity import PassivityObserver
 from roadest_can.estimators.pi_ekf import PiEkf
 from roadest_can.physics.params import VehicleParams
 from roadest_can.resources import config_path
 from roadest_can.typed_config import build
 
-KINDS = ("pi_ekf", "passivity", "augmented_ekf", "adaptive_ekf", "change_ekf")
-SENSITIVITIES = ("signed", "paper")
 SOURCE = "estimator config"
+
+
+class EstimatorKind(enum.Enum):
+    """The one-wheel estimators (``estimator.kind``)."""
+
+    CHANGE_EKF = "change_ekf"  #: the default (docs/results/README.md, "Beyond the paper")
+    PI_EKF = "pi_ekf"
+    PASSIVITY = "passivity"
+    AUGMENTED_EKF = "augmented_ekf"
+    ADAPTIVE_EKF = "adaptive_ekf"
+
+
+#: the estimator a config without ``kind`` runs: the one with the best measured theta ISE on
+#: every comparison scenario (``roadest-can paper``, docs/results/README.md)
+DEFAULT_KIND = EstimatorKind.CHANGE_EKF
+#: every kind's name, as written in a config
+KINDS: tuple[str, ...] = tuple(kind.value for kind in EstimatorKind)
+
+
+class Sensitivity(enum.Enum):
+    """The direction of the PI-EKF's integral term (``pi_ekf.sensitivity``)."""
+
+    SIGNED = "signed"  #: the sign of d omega'/d theta at the estimate (sign-correct)
+    PAPER = "paper"  #: eq. (19) of the paper literally, with the fixed ``paper_sign``
+
+
+def _require(source: str, checks: tuple[tuple[str, float, bool], ...]) -> None:
+    """ConfigError for the first ``(key, value, strict)`` that is not ``> 0`` (strict) or
+    ``>= 0``."""
+    for key, value, strict in checks:
+        if not (value > 0 if strict else value >= 0):
+            raise ConfigError(source, key, f"must be {'>' if strict else '>='} 0, got {value!r}")
+
+
+@dataclass(frozen=True)
+class PiEkfGains:
+    """Settings of ``pi_ekf`` (:mod:`roadest_can.estimators.pi_ekf`)."""
+
+    K_I: float | None = None  #: per 1 ms sample, theta per rad/s; None: from ``ki_table``
+    ki_table: str = "ki_table.yaml"  #: file in configs/ with K_I against R
+    sensitivity: Sensitivity = Sensitivity.SIGNED  #: signed (default) or paper (eq. (19))
+    paper_sign: float = -1.0  #: fixed direction of eq. (19) in "paper" mode (-1: braking works)
+    sensitivity_knee: float = 10.0  #: rad/s^2 per theta: |d omega'/d theta| where d = 1/2
+    q_theta: float = 0.003  #: 1/s, growth of the theta variance the PI-EKF reports
+
+    def __post_init__(self) -> None:
+        if self.K_I is not None and not (math.isfinite(self.K_I) and self.K_I > 0):
+            raise ConfigError(SOURCE, "K_I", f"must be > 0 (or null for the table), got {self.K_I}")
+        if self.paper_sign not in (-1.0, 1.0):
+            raise ConfigError(SOURCE, "paper_sign", f"must be -1 or 1, got {self.paper_sign}")
+        _require(SOURCE, (("sensitivity_knee", self.sensitivity_knee, True),
+                          ("q_theta", self.q_theta, False)))  # fmt: skip
+
+    def resolved_k_i(self, noise_variance: float) -> float:
+        """``K_I``, or the tuned table's value for ``noise_variance`` (log-interpolated)."""
+        if self.K_I is not None:
+            return self.K_I
+        return load_ki_table(config_path(self.ki_table)).k_i_for(noise_variance)
+
+
+@dataclass(frozen=True)
+class AugmentedEkfGains:
+    """Settings of ``augmented_ekf`` (:mod:`roadest_can.estimators.augmented_ekf`)."""
+
+    q_theta: float = 0.003  #: 1/s, random-walk density of theta
+    p_theta0: float = 0.25  #: initial theta variance
+
+    def __post_init__(self) -> None:
+        _require(SOURCE, (("q_theta", self.q_theta, False), ("p_theta0", self.p_theta0, True)))
+
+
+@dataclass(frozen=True)
+class AdaptiveEkfGains(AugmentedEkfGains):
+    """Settings of ``adaptive_ekf`` (:mod:`roadest_can.estimators.adaptive_ekf`): the augmented
+    EKF's, and the inflation of ``q_theta`` by the normalised innovation."""
+
+    gate: float = 4.0  #: normalised innovation level that inflates q_theta
+    window_s: float = 0.05  #: s, averaging of the normalised innovation
+    q_max: float = 0.5  #: 1/s, largest inflated q_theta
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        _require(SOURCE, (("gate", self.gate, False), ("window_s", self.window_s, True),
+                          ("q_max", self.q_max, False)))  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -41,6 +134,9 @@ class PassivityGains:
     l_v: float = 0.0  #: m/s^2 per rad/s, v output injection
     l_z: float = 0.0  #: m/s per rad/s, z output injection
     gamma: float = 1.0  #: theta adaptation gain, 1/(rad^2/s^3) (tuned at R = 0.1; 10 noise-free)
+
+    def __post_init__(self) -> None:
+        _require(SOURCE, (("l_omega", self.l_omega, True), ("gamma", self.gamma, True)))
 
 
 @dataclass(frozen=True)
@@ -55,70 +151,51 @@ class ChangeEkfGains:
     p_theta_max: float = 0.003  #: theta variance where the random walk pauses
     noise_window_s: float = 2.0  #: s, averaging of the innovation-based R estimate (0: fixed R)
 
+    def __post_init__(self) -> None:
+        _require(SOURCE, (
+            ("p_theta0", self.p_theta0, True), ("cusum_threshold", self.cusum_threshold, True),
+            ("p_theta_max", self.p_theta_max, True), ("q_theta", self.q_theta, False),
+            ("cusum_drift", self.cusum_drift, False), ("jump_variance", self.jump_variance, False),
+            ("noise_window_s", self.noise_window_s, False),
+        ))  # fmt: skip
+
 
 @dataclass(frozen=True)
 class EstimatorConfig:
     """All estimator settings; see ``docs/estimators.md`` for what each one does."""
 
-    kind: str = "pi_ekf"
+    kind: EstimatorKind = DEFAULT_KIND
     noise_variance: float = 0.1  #: R, (rad/s)^2, variance of the omega measurement
-    K_I: float | None = None  #: per 1 ms sample, theta per rad/s; None: from ``ki_table``
-    ki_table: str = "ki_table.yaml"  #: file in configs/ with K_I against R
-    sensitivity: str = "signed"  #: "signed" (sign-correct, default) or "paper" (eq. (19) literally)
-    paper_sign: float = -1.0  #: fixed direction of eq. (19) in "paper" mode (-1: braking works)
     q_c: tuple[float, ...] = (1e-6, 1e-4, 1e-10)  #: process noise density (v, omega, z) per s
     p0: tuple[float, ...] = (1.0, 0.1, 1e-4)  #: initial variances (v, omega, z)
     theta0: float = 1.0  #: initial theta (dry)
     theta_bounds: tuple[float, ...] = (0.3, 4.0)  #: theta is clamped to this interval
-    q_theta: float = 0.003  #: 1/s, random-walk density of theta (augmented EKF, PI variance)
-    p_theta0: float = 0.25  #: initial theta variance (augmented/adaptive EKF)
-    sensitivity_knee: float = 10.0  #: rad/s^2 per theta: |d omega'/d theta| where d = 1/2
     observability_threshold: float = 0.5  #: rad/s^2 per theta: below, theta is held
     reset_hold_s: float = 0.3  #: s after a reset with theta held (v = r*omega is a guess)
     theta_std_ref: float = 0.2  #: theta_std at which confidence is halved
     observability_tau_s: float = 0.2  #: s, smoothing of the observability in the confidence
     max_substep_s: float = 1e-3  #: s, longest integration substep
-    adaptive_gate: float = 4.0  #: adaptive_ekf: normalised innovation level that inflates q_theta
-    adaptive_window_s: float = 0.05  #: adaptive_ekf: s, averaging of the normalised innovation
-    adaptive_q_max: float = 0.5  #: adaptive_ekf: 1/s, largest inflated q_theta
+    pi_ekf: PiEkfGains = field(default_factory=PiEkfGains)
+    augmented_ekf: AugmentedEkfGains = field(default_factory=AugmentedEkfGains)
+    adaptive_ekf: AdaptiveEkfGains = field(default_factory=AdaptiveEkfGains)
     passivity: PassivityGains = field(default_factory=PassivityGains)
     change: ChangeEkfGains = field(default_factory=ChangeEkfGains)
 
     def __post_init__(self) -> None:
-        if self.kind not in KINDS:
-            raise ConfigError(SOURCE, "kind", f"{self.kind!r} is not one of {KINDS}")
-        if self.sensitivity not in SENSITIVITIES:
-            raise ConfigError(SOURCE, "sensitivity", f"{self.sensitivity!r} not in {SENSITIVITIES}")
-        positive: tuple[str, ...] = (
-            "noise_variance",
-            "theta0",
-            "p_theta0",
-            "sensitivity_knee",
-            "theta_std_ref",
-        )
-        positive += ("observability_tau_s", "max_substep_s", "adaptive_window_s")
-        for key in positive:
-            if not getattr(self, key) > 0:
-                raise ConfigError(SOURCE, key, f"must be > 0, got {getattr(self, key)!r}")
-        for key in (
-            "q_theta",
-            "observability_threshold",
-            "reset_hold_s",
-            "adaptive_gate",
-            "adaptive_q_max",
-        ):
-            if not getattr(self, key) >= 0:
-                raise ConfigError(SOURCE, key, f"must be >= 0, got {getattr(self, key)!r}")
-        if self.K_I is not None and not (math.isfinite(self.K_I) and self.K_I > 0):
-            raise ConfigError(SOURCE, "K_I", f"must be > 0 (or null for the table), got {self.K_I}")
-        if self.paper_sign not in (-1.0, 1.0):
-            raise ConfigError(SOURCE, "paper_sign", f"must be -1 or 1, got {self.paper_sign}")
-        for key, n, lower in (("q_c", 3, 0.0), ("p0", 3, None), ("theta_bounds", 2, None)):
+        _require(SOURCE, (
+            ("noise_variance", self.noise_variance, True), ("theta0", self.theta0, True),
+            ("theta_std_ref", self.theta_std_ref, True),
+            ("observability_tau_s", self.observability_tau_s, True),
+            ("max_substep_s", self.max_substep_s, True),
+            ("observability_threshold", self.observability_threshold, False),
+            ("reset_hold_s", self.reset_hold_s, False),
+        ))  # fmt: skip
+        for key, n in (("q_c", 3), ("p0", 3), ("theta_bounds", 2)):
             value = getattr(self, key)
             if len(value) != n:
                 raise ConfigError(SOURCE, key, f"expected {n} numbers, got {len(value)}")
-            if lower is not None and any(q < lower for q in value):
-                raise ConfigError(SOURCE, key, "must be >= 0")
+        if any(q < 0 for q in self.q_c):
+            raise ConfigError(SOURCE, "q_c", "must be >= 0")
         if any(q <= 0 for q in self.p0):
             raise ConfigError(SOURCE, "p0", "variances must be > 0")
         lo, hi = self.theta_bounds
@@ -128,41 +205,96 @@ class EstimatorConfig:
             )
         if not lo <= self.theta0 <= hi:
             raise ConfigError(SOURCE, "theta0", f"{self.theta0} outside theta_bounds")
-        gains = self.passivity
-        for key in ("l_omega", "gamma"):
-            if not getattr(gains, key) > 0:
-                raise ConfigError(SOURCE, f"passivity.{key}", "must be > 0")
-        change = self.change
-        for key in ("p_theta0", "cusum_threshold", "p_theta_max"):
-            if not getattr(change, key) > 0:
-                raise ConfigError(SOURCE, f"change.{key}", "must be > 0")
-        for key in ("q_theta", "cusum_drift", "jump_variance", "noise_window_s"):
-            if not getattr(change, key) >= 0:
-                raise ConfigError(SOURCE, f"change.{key}", "must be >= 0")
 
     @classmethod
-    def from_mapping(cls, mapping: Any, source: object = SOURCE) -> EstimatorConfig:
-        """Build from a parsed YAML mapping; errors name ``source``, the key and the problem."""
+    def from_mapping(
+        cls, mapping: Any, source: object = SOURCE, prefix: str = ""
+    ) -> EstimatorConfig:
+        """Build from a parsed YAML mapping (flat keys of earlier configs included:
+        :data:`FLAT_KEYS`); errors name ``source``, the key as written and the problem."""
+        grouped, written = _group_flat_keys(mapping, source, prefix)
         try:
-            return build(cls, mapping, source)
+            return build(cls, grouped, source, prefix)
         except ConfigError as exc:
-            if exc.source == SOURCE and str(source) != SOURCE:
-                raise ConfigError(source, exc.item, exc.problem) from None
-            raise
+            if exc.item not in written:
+                raise
+            raise ConfigError(exc.source, written[exc.item], exc.problem) from None
 
     def resolved_k_i(self) -> float:
-        """``K_I``, or the tuned table's value for ``noise_variance`` (log-interpolated)."""
-        if self.K_I is not None:
-            return self.K_I
-        from roadest_can.experiments.ki_table import load_ki_table  # data file, read on demand
+        """The PI-EKF's ``K_I`` at this config's ``noise_variance``."""
+        return self.pi_ekf.resolved_k_i(self.noise_variance)
 
-        return load_ki_table(config_path(self.ki_table)).k_i_for(self.noise_variance)
+    def with_pi_ekf(self, **changes: Any) -> EstimatorConfig:
+        """A copy with ``changes`` to the ``pi_ekf`` group (``K_I=...``, ``sensitivity=...``)."""
+        return dataclasses.replace(self, pi_ekf=dataclasses.replace(self.pi_ekf, **changes))
+
+
+#: flat keys of earlier configs -> the group keys they set (every estimator that read them)
+FLAT_KEYS: dict[str, tuple[str, ...]] = {
+    "K_I": ("pi_ekf.K_I",),
+    "ki_table": ("pi_ekf.ki_table",),
+    "sensitivity": ("pi_ekf.sensitivity",),
+    "paper_sign": ("pi_ekf.paper_sign",),
+    "sensitivity_knee": ("pi_ekf.sensitivity_knee",),
+    "q_theta": ("pi_ekf.q_theta", "augmented_ekf.q_theta", "adaptive_ekf.q_theta"),
+    "p_theta0": ("augmented_ekf.p_theta0", "adaptive_ekf.p_theta0"),
+    "adaptive_gate": ("adaptive_ekf.gate",),
+    "adaptive_window_s": ("adaptive_ekf.window_s",),
+    "adaptive_q_max": ("adaptive_ekf.q_max",),
+}
+
+
+def _group_flat_keys(mapping: Any, source: object, prefix: str) -> tuple[Any, dict[str, str]]:
+    """``mapping`` with its flat keys moved into their groups, and ``{group key: key as
+    written}`` for the error messages. A key given both ways is an error."""
+    if not isinstance(mapping, dict) or not any(key in FLAT_KEYS for key in mapping):
+        return mapping, {}
+    at = f"{prefix}." if prefix else ""
+    grouped = {k: v for k, v in mapping.items() if k not in FLAT_KEYS}
+    written: dict[str, str] = {}
+    for key, targets in FLAT_KEYS.items():
+        if key not in mapping:
+            continue
+        for target in targets:
+            group, name = target.split(".")
+            section = grouped.get(group)
+            if section is None:
+                section = {}
+            if not isinstance(section, dict):
+                continue  # build reports the group that is not a mapping
+            section = dict(section)
+            if name in section:
+                raise ConfigError(source, f"{at}{key}", f"given twice: also as {at}{target}")
+            section[name] = mapping[key]
+            grouped[group] = section
+            written[f"{at}{target}"] = f"{at}{key}"
+    return grouped, written
+
+
+# -- the registry: estimator kind -> factory -------------------------------------------------------
+Factory = Callable[[EstimatorConfig, VehicleParams], Estimator]
+#: the factory of each kind (as cantools' ``factory()`` picks a conversion class)
+FACTORIES: dict[EstimatorKind, Factory] = {}
+
+
+def register(kind: EstimatorKind) -> Callable[[Factory], Factory]:
+    """Decorator: ``factory`` builds the estimators of ``kind``."""
+
+    def add(factory: Factory) -> Factory:
+        FACTORIES[kind] = factory
+        return factory
+
+    return add
 
 
 def make_estimator(config: EstimatorConfig, params: VehicleParams) -> Estimator:
-    """The estimator selected by ``config.kind``."""
-    c = config
-    common: dict[str, Any] = {
+    """The estimator selected by ``config.kind``, with its settings."""
+    return FACTORIES[config.kind](config, params)
+
+
+def _common(c: EstimatorConfig) -> dict[str, Any]:
+    """Keyword arguments every estimator takes."""
+    return {
         "theta0": c.theta0,
         "theta_bounds": (c.theta_bounds[0], c.theta_bounds[1]),
         "observability_threshold": c.observability_threshold,
@@ -170,37 +302,58 @@ def make_estimator(config: EstimatorConfig, params: VehicleParams) -> Estimator:
         "max_substep_s": c.max_substep_s,
         "reset_hold_s": c.reset_hold_s,
     }
-    q_c = (c.q_c[0], c.q_c[1], c.q_c[2])
-    p0 = (c.p0[0], c.p0[1], c.p0[2])
-    if c.kind == "pi_ekf":
-        return PiEkf(
-            params, noise_variance=c.noise_variance, k_i=c.resolved_k_i(), q_c=q_c, p0=p0,
-            sensitivity=c.sensitivity, paper_sign=c.paper_sign, sensitivity_knee=c.sensitivity_knee,
-            q_theta=c.q_theta, observability_tau_s=c.observability_tau_s, **common,
-        )  # fmt: skip
-    if c.kind == "passivity":
-        g = c.passivity
-        return PassivityObserver(
-            params, l_omega=g.l_omega, l_v=g.l_v, l_z=g.l_z, gamma=g.gamma, **common
-        )
-    ekf_args: dict[str, Any] = {
-        "noise_variance": c.noise_variance, "q_c": q_c, "q_theta": c.q_theta, "p0": p0,
-        "p_theta0": c.p_theta0, "observability_tau_s": c.observability_tau_s, **common,
-    }  # fmt: skip
-    if c.kind == "augmented_ekf":
-        return AugmentedEkf(params, **ekf_args)
-    if c.kind == "change_ekf":
-        cg = c.change
-        return ChangeEkf(
-            params, noise_variance=c.noise_variance, q_c=q_c, q_theta=cg.q_theta, p0=p0,
-            p_theta0=cg.p_theta0, cusum_drift=cg.cusum_drift, cusum_threshold=cg.cusum_threshold,
-            jump_variance=cg.jump_variance, p_theta_max=cg.p_theta_max,
-            noise_window_s=cg.noise_window_s,
-            observability_tau_s=c.observability_tau_s, **common,
-        )  # fmt: skip
+
+
+def _ekf_common(c: EstimatorConfig) -> dict[str, Any]:
+    """Keyword arguments of the filters on the model's three states (all but passivity)."""
+    return {
+        "noise_variance": c.noise_variance,
+        "q_c": (c.q_c[0], c.q_c[1], c.q_c[2]),
+        "p0": (c.p0[0], c.p0[1], c.p0[2]),
+        "observability_tau_s": c.observability_tau_s,
+        **_common(c),
+    }
+
+
+@register(EstimatorKind.PI_EKF)
+def _pi_ekf(c: EstimatorConfig, params: VehicleParams) -> Estimator:
+    g = c.pi_ekf
+    return PiEkf(
+        params, k_i=c.resolved_k_i(), sensitivity=g.sensitivity.value, paper_sign=g.paper_sign,
+        sensitivity_knee=g.sensitivity_knee, q_theta=g.q_theta, **_ekf_common(c),
+    )  # fmt: skip
+
+
+@register(EstimatorKind.PASSIVITY)
+def _passivity(c: EstimatorConfig, params: VehicleParams) -> Estimator:
+    g = c.passivity
+    return PassivityObserver(
+        params, l_omega=g.l_omega, l_v=g.l_v, l_z=g.l_z, gamma=g.gamma, **_common(c)
+    )
+
+
+@register(EstimatorKind.AUGMENTED_EKF)
+def _augmented_ekf(c: EstimatorConfig, params: VehicleParams) -> Estimator:
+    g = c.augmented_ekf
+    return AugmentedEkf(params, q_theta=g.q_theta, p_theta0=g.p_theta0, **_ekf_common(c))
+
+
+@register(EstimatorKind.ADAPTIVE_EKF)
+def _adaptive_ekf(c: EstimatorConfig, params: VehicleParams) -> Estimator:
     from roadest_can.estimators.adaptive_ekf import AdaptiveEkf
 
+    g = c.adaptive_ekf
     return AdaptiveEkf(
-        params, gate=c.adaptive_gate, window_s=c.adaptive_window_s, q_max=c.adaptive_q_max,
-        **ekf_args,
+        params, gate=g.gate, window_s=g.window_s, q_max=g.q_max, q_theta=g.q_theta,
+        p_theta0=g.p_theta0, **_ekf_common(c),
+    )  # fmt: skip
+
+
+@register(EstimatorKind.CHANGE_EKF)
+def _change_ekf(c: EstimatorConfig, params: VehicleParams) -> Estimator:
+    g = c.change
+    return ChangeEkf(
+        params, q_theta=g.q_theta, p_theta0=g.p_theta0, cusum_drift=g.cusum_drift,
+        cusum_threshold=g.cusum_threshold, jump_variance=g.jump_variance,
+        p_theta_max=g.p_theta_max, noise_window_s=g.noise_window_s, **_ekf_common(c),
     )  # fmt: skip

@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from roadest_can.experiments.ki_table import KiTable
+from roadest_can.estimators.ki_table import KiTable
 from roadest_can.experiments.run import EstimateTrace
 
 if TYPE_CHECKING:

@@ -30,8 +30,14 @@ from typing import Any
 
 import numpy as np
 
-from roadest_can.estimators.config import EstimatorConfig, make_estimator
-from roadest_can.experiments.ki_table import KiTable
+from roadest_can.estimators.config import (
+    EstimatorConfig,
+    EstimatorKind,
+    PiEkfGains,
+    Sensitivity,
+    make_estimator,
+)
+from roadest_can.estimators.ki_table import KiTable
 from roadest_can.experiments.metrics import RunMetrics
 from roadest_can.experiments.run import EstimateTrace, run_estimator
 from roadest_can.physics.params import VehicleParams, load_vehicle_params
@@ -53,7 +59,10 @@ MISTUNED_FOR = (1.0, 0.01)  #: Fig. 8 and 9: K_I tuned for ten times more / less
 #: beyond-paper filter with its defaults (tuned by its author on seeds 0-4).
 BEYOND: dict[str, dict[str, Any]] = {
     "adaptive_ekf": {"kind": "adaptive_ekf"},
-    "adaptive_ekf_tuned": {"kind": "adaptive_ekf", "p_theta0": 0.003, "q_theta": 0.003},
+    "adaptive_ekf_tuned": {
+        "kind": "adaptive_ekf",
+        "adaptive_ekf": {"p_theta0": 0.003, "q_theta": 0.003},
+    },
     "change_ekf": {"kind": "change_ekf"},
 }
 #: first noise seed of the records: disjoint from every seed used for tuning (0-4, 100-102)
@@ -80,7 +89,7 @@ class RunSpec:
 
     @property
     def K_I(self) -> float | None:
-        return self.config.resolved_k_i() if self.config.kind == "pi_ekf" else None
+        return self.config.resolved_k_i() if self.config.kind is EstimatorKind.PI_EKF else None
 
 
 @dataclass(frozen=True)
@@ -134,14 +143,10 @@ def mistuned_label(tuned_for: float) -> str:
 
 
 def _pi_config(
-    table: KiTable, filter_r: float, tuned_for: float, sensitivity: str = "signed"
+    table: KiTable, filter_r: float, tuned_for: float, sensitivity: Sensitivity = Sensitivity.SIGNED
 ) -> EstimatorConfig:
-    return EstimatorConfig(
-        kind="pi_ekf",
-        noise_variance=filter_r,
-        K_I=table.k_i_for(tuned_for),
-        sensitivity=sensitivity,
-    )
+    gains = PiEkfGains(K_I=table.k_i_for(tuned_for), sensitivity=sensitivity)
+    return EstimatorConfig(kind=EstimatorKind.PI_EKF, noise_variance=filter_r, pi_ekf=gains)
 
 
 def plan(
@@ -153,7 +158,7 @@ def plan(
     """The list of runs (module doc); ``table`` gives K_I for each R."""
     low_r = table.points[0].R
     specs: list[RunSpec] = [
-        RunSpec("passivity", EstimatorConfig(kind="passivity", noise_variance=low_r), "paper", 0.0),
+        RunSpec("passivity", EstimatorConfig(EstimatorKind.PASSIVITY, low_r), "paper", 0.0),
         RunSpec("pi_ekf", _pi_config(table, low_r, low_r), "paper", 0.0, low_r),
     ]
     for wrong_r in MISTUNED_FOR:
@@ -161,9 +166,9 @@ def plan(
         specs.append(RunSpec(mistuned_label(wrong_r), config, "paper", PAPER_R, wrong_r))
     kinds: list[tuple[str, EstimatorConfig, float | None]] = [
         ("pi_ekf", _pi_config(table, PAPER_R, PAPER_R), PAPER_R),
-        ("pi_ekf_paper", _pi_config(table, PAPER_R, PAPER_R, sensitivity="paper"), PAPER_R),
-        ("passivity", EstimatorConfig(kind="passivity", noise_variance=PAPER_R), None),
-        ("augmented_ekf", EstimatorConfig(kind="augmented_ekf", noise_variance=PAPER_R), None),
+        ("pi_ekf_paper", _pi_config(table, PAPER_R, PAPER_R, Sensitivity.PAPER), PAPER_R),
+        ("passivity", EstimatorConfig(EstimatorKind.PASSIVITY, PAPER_R), None),
+        ("augmented_ekf", EstimatorConfig(EstimatorKind.AUGMENTED_EKF, PAPER_R), None),
     ]
     for label, overrides in (BEYOND if beyond is None else beyond).items():
         config = EstimatorConfig.from_mapping({**overrides, "noise_variance": PAPER_R}, label)

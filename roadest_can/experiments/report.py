@@ -13,8 +13,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from roadest_can.estimators.ki_table import KiTable
 from roadest_can.experiments import figures
-from roadest_can.experiments.ki_table import KiTable
 from roadest_can.experiments.paper import (
     MISTUNED_FOR,
     PAPER_R,

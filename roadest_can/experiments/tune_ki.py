@@ -20,8 +20,8 @@ import numpy as np
 
 from roadest_can.errors import InvalidInputError
 from roadest_can.estimators.config import EstimatorConfig, make_estimator
+from roadest_can.estimators.ki_table import KiPoint, KiTable
 from roadest_can.estimators.pi_ekf import PAPER_SAMPLE_S
-from roadest_can.experiments.ki_table import KiPoint, KiTable
 from roadest_can.experiments.metrics import integral_square_error
 from roadest_can.experiments.run import run_estimator
 from roadest_can.experiments.tuning import GainOptimum, GainSearch, minimise_gain
@@ -56,7 +56,7 @@ class TuneJob:
 
 def mean_ise(job: TuneJob, sims: Sequence[SimResult], k_i: float) -> float:
     """Mean ISE of theta over ``sims`` with gain ``k_i``."""
-    config = dataclasses.replace(job.base, noise_variance=job.noise_variance, K_I=k_i)
+    config = dataclasses.replace(job.base, noise_variance=job.noise_variance).with_pi_ekf(K_I=k_i)
     total = 0.0
     for sim in sims:
         trace = run_estimator(make_estimator(config, job.params), sim)
@@ -102,7 +102,7 @@ def tune_table(
     else:
         found = [run_job(job) for job in jobs]
     table = KiTable(
-        estimator=base.kind,
+        estimator=base.kind.value,
         scenario=scenario.name,
         rate_hz=scenario.rate_hz,
         seeds=tuple(int(s) for s in seeds),

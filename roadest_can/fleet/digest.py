@@ -10,7 +10,6 @@ them, and the software version.
 from __future__ import annotations
 
 import contextlib
-import dataclasses
 import hashlib
 import json
 from pathlib import Path
@@ -20,8 +19,10 @@ import yaml
 
 from roadest_can import __version__
 from roadest_can.errors import RoadestError
+from roadest_can.estimators.config import EstimatorConfig
 from roadest_can.gateway.config import GatewayConfig
 from roadest_can.resources import config_path
+from roadest_can.typed_config import as_mapping
 from roadest_can.vehicle.profile import vehicle_profile_path
 
 CHUNK_BYTES = 1 << 20
@@ -64,13 +65,17 @@ def _named_files(value: Any, base: Path, seen: set[Path]) -> None:
 
 def config_digest(config: GatewayConfig) -> str:
     """sha256 (hex) of everything besides the log that a replay's output depends on."""
-    mapping = dataclasses.asdict(config)
+    mapping = as_mapping(config)
     source = mapping.pop("source")
     mapping.pop("state")
     base = Path(source).parent if not source.startswith("<") else Path.cwd()
     files: set[Path] = set()
     _named_files(mapping, base, files)
-    defaults = [config_path(str(config.estimator.get("ki_table", "ki_table.yaml")))]
+    estimator = config.estimator
+    ki_table = (
+        estimator.pi_ekf.ki_table if isinstance(estimator, EstimatorConfig) else "ki_table.yaml"
+    )
+    defaults = [config_path(ki_table)]
     if config.vehicle is not None and not config.vehicle.endswith((".yaml", ".yml")):
         with contextlib.suppress(RoadestError, OSError):  # a profile by name (--vehicle)
             defaults.append(vehicle_profile_path(config.vehicle))

@@ -117,8 +117,7 @@ def estimator_name(config: GatewayConfig) -> str | None:
             return "vehicle"
     except RoadestError:
         pass  # the replay reports it
-    kind = config.estimator.get("kind")
-    return None if kind is None else str(kind)
+    return config.estimator_kind
 
 
 def base_row(job: LogJob, error: str | None = None) -> dict[str, Any]:

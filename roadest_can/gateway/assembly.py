@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from roadest_can.errors import ConfigError
 from roadest_can.estimators.config import EstimatorConfig, make_estimator
 from roadest_can.gateway.config import GatewayConfig
 from roadest_can.gateway.core import GatewayCore
@@ -54,9 +55,14 @@ def build_core(config: GatewayConfig) -> GatewayCore | VehicleCore:
     signal_map = resolve_signal_map(config.inputs, config.source)
     if isinstance(signal_map, VehicleSignalMap):
         return _build_vehicle_core(config, signal_map, vehicle)
+    if not isinstance(config.estimator, EstimatorConfig):
+        raise ConfigError(
+            config.source,
+            "estimator.kind",
+            "vehicle_ekf needs a vehicle signal map (inputs.signal_map)",
+        )
     params = one_wheel_params(vehicle)
-    estimator_config = EstimatorConfig.from_mapping(config.estimator, f"{config.source}: estimator")
-    estimator = make_estimator(estimator_config, params)
+    estimator = make_estimator(config.estimator, params)
     gate = build_gate(config.inputs, config.source)
     return GatewayCore(gate, estimator, params, config.outputs)
 
@@ -69,8 +75,10 @@ def _build_vehicle_core(
 
     name = vehicle or signal_map.vehicle or "compact_suv"
     profile: VehicleProfile = load_vehicle_profile(name)
-    section = config.estimator if config.estimator.get("kind") == "vehicle_ekf" else {}
-    estimator_config = VehicleEkfConfig.from_mapping(section, config.source)
+    # a one-wheel estimator's section (the default config's) does not apply to a vehicle map
+    estimator_config = (
+        config.estimator if isinstance(config.estimator, VehicleEkfConfig) else VehicleEkfConfig()
+    )
     estimator = VehicleEstimator(profile, estimator_config)
     radius = {f"wheel_{w.value}": profile.wheel_radius(w) for w in Wheel}
     gate = build_vehicle_gate(config.inputs, config.source, signal_map, radius.__getitem__)

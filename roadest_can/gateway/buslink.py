@@ -30,7 +30,7 @@ from typing import Any
 
 import can
 
-from roadest_can.gateway.config import BusConfig
+from roadest_can.gateway.config import BusConfig, ReceiveMode
 from roadest_can.protocol.ratelimit import RateLimitedLog
 
 log = logging.getLogger(__name__)
@@ -75,7 +75,7 @@ class BusLink:
         self.config = config
         self.can_filters = list(can_filters) if can_filters is not None else None
         self._open_bus = open_bus or self.open_bus
-        self._read_in_loop = config.receive == "loop"
+        self._read_in_loop = config.receive is ReceiveMode.LOOP
         self.counters = BusCounters()
         self._queue: deque[can.Message] = deque()
         self._lock = threading.Lock()

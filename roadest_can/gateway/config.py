@@ -1,12 +1,16 @@
-"""The gateway's typed configuration (``configs/gateway.yaml``), validated once at start.
+"""The gateway's typed configuration (``configs/gateway.yaml``), parsed and validated once at load.
 
-Sections map one to one onto dataclasses; the ``estimator`` and ``inputs`` sections are handed
-to the estimator and protocol packages, which validate them with the same file/key/problem errors.
+One tree of frozen dataclasses, one per section: :class:`BusConfig`, :class:`LoopConfig`,
+:class:`OutputConfig`, :class:`StateConfig`, the ``estimator`` section (an
+:class:`~roadest_can.estimators.config.EstimatorConfig` for the one-wheel estimators, a
+:class:`~roadest_can.vehicle.estimator.VehicleEkfConfig` with ``kind: vehicle_ekf``) and
+:class:`InputsConfig`. Every error names the file, the key and the reason.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import enum
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -15,12 +19,20 @@ from typing import Any
 import can
 
 from roadest_can.errors import ConfigError
+from roadest_can.estimators.config import EstimatorConfig
+from roadest_can.protocol.counter import CounterConfig
+from roadest_can.protocol.freshness import FreshnessConfig
 from roadest_can.resources import config_path
 from roadest_can.systemd.status_file import status_path
-from roadest_can.typed_config import build, load_yaml
+from roadest_can.typed_config import PARSE, build, load_yaml
+from roadest_can.vehicle.estimator import VehicleEkfConfig
 
-#: how the gateway receives (``BusConfig.receive``)
-RECEIVE_MODES = ("loop", "thread")
+
+class ReceiveMode(enum.Enum):
+    """How the gateway receives (``bus.receive``; gateway/buslink.py)."""
+
+    LOOP = "loop"  #: the estimator loop reads the bus each tick
+    THREAD = "thread"  #: a receive thread reads every frame into a queue the loop drains
 
 
 @dataclass(frozen=True)
@@ -29,9 +41,7 @@ class BusConfig:
     channel: str = "vcan0"
     fd: bool = False  #: open the bus CAN FD capable (our frames stay classic unless outputs.fd)
     bitrate: int | None = None  #: only for interfaces that set it themselves (not socketcan)
-    #: ``loop``: the estimator loop reads the bus each tick; ``thread``: a receive thread reads
-    #: every frame into a queue the loop drains (gateway/buslink.py)
-    receive: str = "loop"
+    receive: ReceiveMode = ReceiveMode.LOOP  #: :class:`ReceiveMode`
     #: ``loop``: most frames read in one tick (the rest wait in the bus for the next);
     #: ``thread``: frames buffered between the receive thread and the loop
     receive_queue: int = 8192
@@ -48,10 +58,6 @@ class BusConfig:
             )  # fmt: skip
         if not self.channel:
             raise ConfigError("gateway config", "bus.channel", "must not be empty")
-        if self.receive not in RECEIVE_MODES:
-            raise ConfigError(
-                "gateway config", "bus.receive", f"must be one of {', '.join(RECEIVE_MODES)}"
-            )
         if self.receive_queue < 16:
             raise ConfigError("gateway config", "bus.receive_queue", "must be >= 16")
         if not 0 < self.reconnect_initial_s <= self.reconnect_max_s:
@@ -109,6 +115,33 @@ class StateConfig:
 
 
 @dataclass(frozen=True)
+class InputsConfig:
+    """The ``inputs`` section: ``dbc/roadest.dbc`` by default, or another vehicle's signal map
+    (gateway/inputs.py builds the gate from it)."""
+
+    #: signal-map YAML (another vehicle's DBC, configs/signal_maps/); relative paths are taken
+    #: from the gateway config's directory
+    signal_map: str | None = None
+    freshness: FreshnessConfig = field(default_factory=FreshnessConfig)
+    counter: CounterConfig = field(default_factory=CounterConfig)  #: roadest.dbc inputs only
+    #: E2E data ID per message name (default: low byte of the frame id; roadest.dbc inputs only)
+    data_ids: dict[str, int] = field(default_factory=dict)
+    log_interval_s: float = 1.0  #: s, rate limit of rejection log lines, per reason
+
+
+#: the ``estimator`` section: a one-wheel estimator's or the vehicle estimator's settings
+EstimatorSection = EstimatorConfig | VehicleEkfConfig
+
+
+def parse_estimator_section(mapping: Any, source: object, key: str) -> EstimatorSection:
+    """``kind: vehicle_ekf`` is the vehicle estimator's section, any other kind a one-wheel
+    estimator's (:class:`EstimatorConfig`, default kind ``change_ekf``)."""
+    if isinstance(mapping, dict) and mapping.get("kind") == "vehicle_ekf":
+        return VehicleEkfConfig.from_mapping(mapping, source)
+    return EstimatorConfig.from_mapping(mapping, source, key)
+
+
+@dataclass(frozen=True)
 class GatewayConfig:
     bus: BusConfig = field(default_factory=BusConfig)
     loop: LoopConfig = field(default_factory=LoopConfig)
@@ -117,9 +150,17 @@ class GatewayConfig:
     #: vehicle: a profile name of configs/vehicles/ or a YAML (a profile, or one-wheel
     #: parameters as configs/vehicle.yaml, the default)
     vehicle: str | None = None
-    estimator: dict[str, Any] = field(default_factory=dict)  #: EstimatorConfig mapping
-    inputs: dict[str, Any] = field(default_factory=dict)  #: protocol input mapping
+    estimator: EstimatorSection = field(
+        default_factory=EstimatorConfig, metadata={PARSE: parse_estimator_section}
+    )
+    inputs: InputsConfig = field(default_factory=InputsConfig)
     source: str = "<defaults>"  #: where it was loaded from (for messages)
+
+    @property
+    def estimator_kind(self) -> str:
+        """The estimator's name as the config writes it (``change_ekf``, ``vehicle_ekf``)."""
+        kind = self.estimator.kind
+        return kind.value if isinstance(kind, enum.Enum) else kind
 
     def with_bus(self, spec: str) -> GatewayConfig:
         """Override the bus with ``INTERFACE:CHANNEL`` (``socketcan:vcan0``, ``virtual:demo``)."""
@@ -142,7 +183,7 @@ class GatewayConfig:
 
     def with_signal_map(self, path: str) -> GatewayConfig:
         """Override ``inputs.signal_map`` with a map file (taken as given, not config-relative)."""
-        inputs = dict(self.inputs, signal_map=str(Path(path).resolve()))
+        inputs = dataclasses.replace(self.inputs, signal_map=str(Path(path).resolve()))
         return dataclasses.replace(self, inputs=inputs)
 
     def state_file(self) -> Path | None:

@@ -15,9 +15,8 @@ import yaml
 
 from roadest_can import buildinfo
 from roadest_can.canlog import iter_log
-from roadest_can.gateway.config import load_gateway_config
+from roadest_can.gateway.config import InputsConfig, load_gateway_config
 from roadest_can.gateway.core import Estimate, Status
-from roadest_can.gateway.inputs import InputsConfig
 from roadest_can.physics.params import VehicleParams
 from roadest_can.protocol.counter import CounterConfig
 from roadest_can.protocol.freshness import FreshnessConfig

@@ -37,7 +37,7 @@ def _mean_ise(run: Run, R: float, mapping: dict) -> float:
     total = 0.0
     for seed in SEEDS:
         noisy = _noisy(run, R, seed)
-        est = make_estimator(EstimatorConfig.from_mapping(mapping), P)
+        est = make_estimator(EstimatorConfig.from_mapping({"kind": "pi_ekf", **mapping}), P)
         theta_hat, _ = run_through(est, noisy)
         total += ise(run.t_s, run.theta, theta_hat)
     return total / len(SEEDS)

@@ -12,11 +12,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from roadest_can.estimators.config import EstimatorConfig, make_estimator
+from roadest_can.estimators.config import EstimatorConfig, EstimatorKind, PiEkfGains, make_estimator
 from roadest_can.experiments.run import run_estimator
 from roadest_can.physics.params import load_vehicle_params
 from roadest_can.physics.scenario import load_scenario
 from roadest_can.physics.simulator import SimResult, simulate
+
+PI_EKF = EstimatorKind.PI_EKF
 
 P = load_vehicle_params()
 DURATION_S = 3.0  # the divergence develops in 0-0.6 s; the wet step at 2 s is included
@@ -29,7 +31,7 @@ def _run(R: float, seed: int) -> tuple[float, float]:
     """(max |v error| [m/s], ISE of theta) of the PI-EKF on one noise draw."""
     scenario = load_scenario("paper").replace(noise_variance=R, seed=seed, duration_s=DURATION_S)
     sim: SimResult = simulate(scenario, P)
-    est = make_estimator(EstimatorConfig(kind="pi_ekf", noise_variance=R, K_I=K_I), P)
+    est = make_estimator(EstimatorConfig(PI_EKF, noise_variance=R, pi_ekf=PiEkfGains(K_I=K_I)), P)
     trace = run_estimator(est, sim)
     v_error = float(np.max(np.abs(trace.x_hat[:, 0] - sim.x[:, 0])))
     return v_error, trace.score(sim).ise_theta

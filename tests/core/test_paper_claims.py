@@ -9,13 +9,15 @@ from __future__ import annotations
 
 import pytest
 
-from roadest_can.estimators.config import EstimatorConfig, make_estimator
-from roadest_can.experiments.ki_table import load_ki_table
+from roadest_can.estimators.config import EstimatorConfig, EstimatorKind, PiEkfGains, make_estimator
+from roadest_can.estimators.ki_table import load_ki_table
 from roadest_can.experiments.run import run_estimator
 from roadest_can.physics.params import load_vehicle_params
 from roadest_can.physics.scenario import load_scenario
 from roadest_can.physics.simulator import simulate
 from roadest_can.resources import config_path
+
+PI_EKF = EstimatorKind.PI_EKF
 
 SEEDS = (0, 1, 2)
 R = 0.1
@@ -42,13 +44,15 @@ def test_the_table_gives_smaller_gains_for_more_noise() -> None:
 
 
 def test_pi_ekf_with_the_tuned_gain_beats_the_passivity_observer(sims) -> None:
-    pi_ekf = _mean_ise(sims, EstimatorConfig(kind="pi_ekf", noise_variance=R))  # K_I from table
-    passivity = _mean_ise(sims, EstimatorConfig(kind="passivity", noise_variance=R))
+    pi_ekf = _mean_ise(sims, EstimatorConfig(PI_EKF, noise_variance=R))  # K_I from table
+    passivity = _mean_ise(sims, EstimatorConfig(EstimatorKind.PASSIVITY, noise_variance=R))
     assert pi_ekf < passivity
 
 
 def test_k_i_tuned_for_r_0_01_is_worse_at_r_0_1_than_k_i_tuned_for_0_1(sims) -> None:
     table = load_ki_table(config_path("ki_table.yaml"))
-    right = _mean_ise(sims, EstimatorConfig(noise_variance=R, K_I=table.k_i_for(R)))
-    too_big = _mean_ise(sims, EstimatorConfig(noise_variance=R, K_I=table.k_i_for(0.01)))
+    right = _mean_ise(sims, EstimatorConfig(PI_EKF, R, pi_ekf=PiEkfGains(K_I=table.k_i_for(R))))
+    too_big = _mean_ise(
+        sims, EstimatorConfig(PI_EKF, R, pi_ekf=PiEkfGains(K_I=table.k_i_for(0.01)))
+    )
     assert too_big > right

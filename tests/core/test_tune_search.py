@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from roadest_can.errors import ConfigError, InvalidInputError, RoadestError
-from roadest_can.experiments.ki_table import KiPoint, KiTable, load_ki_table, write_ki_table
+from roadest_can.estimators.ki_table import KiPoint, KiTable, load_ki_table, write_ki_table
 from roadest_can.experiments.tuning import GainSearch, minimise_gain
 
 

@@ -8,8 +8,8 @@ import pytest
 import yaml
 
 from roadest_can.cli import main
-from roadest_can.estimators.config import EstimatorConfig
-from roadest_can.experiments.ki_table import load_ki_table
+from roadest_can.estimators.config import EstimatorConfig, EstimatorKind, PiEkfGains
+from roadest_can.estimators.ki_table import load_ki_table
 from roadest_can.experiments.tune_ki import TuneJob, mean_ise, noise_grid, tune_table
 from roadest_can.experiments.tuning import GainSearch
 from roadest_can.physics.params import load_vehicle_params
@@ -33,7 +33,7 @@ def test_noise_grid_is_log_spaced() -> None:
 
 def test_tuned_gain_is_a_minimum_of_the_ise(short_paper) -> None:
     params = load_vehicle_params()
-    base = EstimatorConfig(kind="pi_ekf", K_I=1.0)
+    base = EstimatorConfig(EstimatorKind.PI_EKF, pi_ekf=PiEkfGains(K_I=1.0))
     table, found = tune_table(
         short_paper, params, [0.1], [0], base=base, search=SEARCH, workers=1, command="test"
     )

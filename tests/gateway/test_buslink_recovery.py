@@ -18,7 +18,7 @@ import pytest
 
 from roadest_can.errors import ConfigError
 from roadest_can.gateway.buslink import BusLink
-from roadest_can.gateway.config import RECEIVE_MODES, BusConfig
+from roadest_can.gateway.config import BusConfig, ReceiveMode, load_gateway_config
 
 
 class FlakyBus:
@@ -67,12 +67,12 @@ class Received:
         return len(self.frames)
 
 
-@pytest.fixture(params=RECEIVE_MODES)
+@pytest.fixture(params=list(ReceiveMode))
 def link(request):
     FlakyBus.down, FlakyBus.refuse_send = False, 0
     config = dataclasses.replace(
         BusConfig(), interface="virtual", channel="flaky", reconnect_initial_s=0.02,
-        reconnect_max_s=0.1, receive=request.param,
+        reconnect_max_s=0.1, receive=ReceiveMode(request.param),
     )  # fmt: skip
     link = BusLink(config, None, open_bus=lambda: FlakyBus(config.channel))
     link.start()
@@ -163,8 +163,10 @@ def send_ids(peer: can.BusABC, ids) -> None:
 
 
 def open_link(channel: str, receive: str, filters=None, receive_queue: int = 8192) -> BusLink:
-    config = dataclasses.replace(BusConfig(), interface="virtual", channel=channel,
-                                 receive=receive, receive_queue=receive_queue)  # fmt: skip
+    config = dataclasses.replace(
+        BusConfig(), interface="virtual", channel=channel, receive=ReceiveMode(receive),
+        receive_queue=receive_queue,
+    )  # fmt: skip
     link = BusLink(config, filters)
     link.start()
     assert link.wait_open(5.0)
@@ -211,9 +213,12 @@ def test_id_filters_go_to_the_bus_only_where_a_nonblocking_read_survives_them(
         link.stop()
 
 
-def test_receive_mode_is_checked():
-    with pytest.raises(ConfigError, match="bus.receive"):
-        BusConfig(receive="poll")
+def test_receive_mode_is_checked(tmp_path):
+    path = tmp_path / "gateway.yaml"
+    path.write_text("bus:\n  receive: poll\n")
+    with pytest.raises(ConfigError) as caught:
+        load_gateway_config(path)
+    assert str(caught.value) == f"{path}: bus.receive: 'poll' is not one of: loop, thread"
 
 
 def test_receive_queue_is_bounded_and_counts_overflow():

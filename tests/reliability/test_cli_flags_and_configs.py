@@ -70,6 +70,17 @@ BAD_CONFIGS = {
     "typo": ("loop:\n  rate: 100\n", "loop.rate: unknown key"),
     "bad date": ("vehicle: 2024-02-30\n", "invalid value"),
     "deep nesting": ("[" * 5000, "nested too deeply"),
+    "receive mode": ("bus:\n  receive: poll\n", "bus.receive: 'poll' is not one of: loop, thread"),
+    "estimator kind": (
+        "estimator:\n  kind: ukf\n",
+        "estimator.kind: 'ukf' is not one of: change_ekf, pi_ekf, passivity, augmented_ekf",
+    ),
+    "estimator flat key": ("estimator:\n  K_I: -1\n", "estimator.K_I: must be > 0"),
+    "estimator group": (
+        "estimator:\n  change:\n    cusum_threshold: 0\n",
+        "estimator.change.cusum_threshold: must be > 0",
+    ),
+    "inputs typo": ("inputs:\n  freshnes: {}\n", "inputs.freshnes: unknown key"),
 }
 
 
