@@ -18,6 +18,7 @@ from roadest_can.ecu.traffic import generate
 from roadest_can.physics.params import VehicleParams, load_vehicle_params
 from roadest_can.physics.scenario import load_scenario
 from roadest_can.protocol.codec import decode_frame
+from roadest_can.protocol.dbc import frame_id
 
 ROOT = Path(__file__).resolve().parent.parent
 OUT_DIR = ROOT / "benchmarks" / "out"
@@ -89,7 +90,7 @@ def paper_inputs() -> tuple[tuple[float, float, float], ...]:
     torque: dict[float, float] = {}
     omega: dict[float, float] = {}
     for msg in paper_frames():
-        if msg.arbitration_id in (0x100, 0x101):
+        if msg.arbitration_id in (frame_id("WheelSpeed"), frame_id("WheelTorque")):
             name, values = decode_frame(msg)
             (omega if name == "WheelSpeed" else torque)[msg.timestamp] = values[
                 "omega" if name == "WheelSpeed" else "torque"

@@ -40,8 +40,11 @@ from roadest_can.gateway.assembly import build_core
 from roadest_can.gateway.config import ReceiveMode, load_gateway_config
 from roadest_can.gateway.daemon import GatewayDaemon
 from roadest_can.gateway.scheduler import DeadlineScheduler, set_timer_slack
+from roadest_can.protocol.dbc import frame_id
 
-ROAD_ESTIMATE_ID = 0x300
+ROAD_ESTIMATE_ID = frame_id("RoadEstimate")
+WHEEL_SPEED_ID = frame_id("WheelSpeed")
+INPUT_IDS = (WHEEL_SPEED_ID, frame_id("WheelTorque"))
 SPEED_PERIOD_S = 0.001
 FOREIGN_ID = 0x555
 
@@ -66,7 +69,7 @@ class _Sender(threading.Thread):
     def __init__(self, channel: str, duration_s: float, foreign_hz: float) -> None:
         super().__init__(name="bench-sender", daemon=True)
         self.bus = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
-        frames = [m for m in paper_frames() if m.arbitration_id in (0x100, 0x101)]
+        frames = [m for m in paper_frames() if m.arbitration_id in INPUT_IDS]
         self.inputs = frames  # pairs at the same timestamp, torque first
         self.duration_s = duration_s
         self.foreign_per_ms = foreign_hz / 1000.0
@@ -90,7 +93,7 @@ class _Sender(threading.Thread):
             k = next(pairs)
             for msg in (self.inputs[k], self.inputs[k + 1]):
                 self.bus.send(msg)
-                if msg.arbitration_id == 0x100:
+                if msg.arbitration_id == WHEEL_SPEED_ID:
                     self.wheel_speed_times.append(time.time())
             self.sent_inputs += 2
             owed += self.foreign_per_ms
@@ -215,7 +218,7 @@ def idle_loop(duration_s: float) -> dict[str, float]:
 def core_work_per_tick() -> dict[str, float]:
     """The gateway's own work in a tick without the sleep or a bus: the paper's WheelSpeed and
     WheelTorque ``can.Message`` objects through ``on_frame`` and one ``tick`` per millisecond."""
-    frames = [m for m in paper_frames() if m.arbitration_id in (0x100, 0x101)]
+    frames = [m for m in paper_frames() if m.arbitration_id in INPUT_IDS]
     core = build_core(load_gateway_config())
     ticks = 0
     cpu0 = time.thread_time()

@@ -26,6 +26,8 @@ def run_pipeline(in_path: Path, out_path: Path) -> dict[str, float]:
     """Replay ``in_path``; returns frames in/out and the final theta."""
     db = cantools.database.load_file(str(dbc_path()))
     road = db.get_message_by_name("RoadEstimate")
+    torque_id = db.get_message_by_name("WheelTorque").frame_id
+    speed_id = db.get_message_by_name("WheelSpeed").frame_id
     pi = build("pi_ekf")
     ekf = FilterpyPiEkf(pi)  # type: ignore[arg-type]
     params = pi.params
@@ -38,12 +40,12 @@ def run_pipeline(in_path: Path, out_path: Path) -> dict[str, float]:
         for msg in can.LogReader(str(in_path)):
             frames_in += 1
             t = msg.timestamp
-            if msg.arbitration_id == 0x101:
+            if msg.arbitration_id == torque_id:
                 values = db.decode_message(msg.arbitration_id, msg.data, decode_choices=False)
                 if running:
                     ekf.predict(max(t, ekf.t), torque_nm or 0.0)
                 torque_nm = float(values["torque"])
-            elif msg.arbitration_id == 0x100 and torque_nm is not None:
+            elif msg.arbitration_id == speed_id and torque_nm is not None:
                 values = db.decode_message(msg.arbitration_id, msg.data, decode_choices=False)
                 omega = float(values["omega"])
                 if not running or t - ekf.t > 0.5:

@@ -31,10 +31,11 @@ from benchmarks.pipeline import run_pipeline
 from roadest_can.buildinfo import compiled_modules, interpreted_copy
 from roadest_can.canlog import iter_log
 from roadest_can.gateway.config import GatewayConfig, load_gateway_config
+from roadest_can.protocol.dbc import frame_id
 from roadest_can.replay import replay
 from roadest_can.resources import config_path, data_root
 
-INPUT_IDS = {0x100, 0x101}
+INPUT_IDS = {frame_id("WheelSpeed"), frame_id("WheelTorque")}
 
 
 def pi_ekf_config() -> GatewayConfig:

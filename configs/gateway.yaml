@@ -16,8 +16,7 @@ loop:
   timer_slack_ns: 1000        # the loop thread's timer slack (Linux default 50 us: late ticks)
 
 outputs:
-  road_estimate_period_s: 0.010      # RoadEstimate, GenMsgCycleTime 10 ms
-  estimator_status_period_s: 0.100   # EstimatorStatus, GenMsgCycleTime 100 ms
+  # RoadEstimate and EstimatorStatus at their GenMsgCycleTime of dbc/roadest.dbc (10, 100 ms)
   converged_theta_std: 0.08          # status CONVERGING while theta_std is above
 
 state:

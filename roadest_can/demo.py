@@ -28,6 +28,7 @@ from roadest_can.gateway.daemon import GatewayDaemon
 from roadest_can.physics.params import load_vehicle_params
 from roadest_can.physics.scenario import Scenario
 from roadest_can.protocol.codec import decode_frame
+from roadest_can.protocol.dbc import frame_id
 from roadest_can.protocol.status import Status
 from roadest_can.scoring import Score, ThetaScorer
 from roadest_can.typed_config import as_mapping
@@ -53,13 +54,14 @@ def _listen(
     t0: list[float],
     recorder: CandumpWriter | None,
 ) -> None:
+    shown_ids = (frame_id("SimTruth"), frame_id("RoadEstimate"))
     while not stop.is_set():
         msg = bus.recv(timeout=0.1)
         if msg is None:
             continue
         if recorder is not None:
             recorder.write(msg)
-        if msg.arbitration_id not in (0x7F0, 0x300):
+        if msg.arbitration_id not in shown_ids:
             continue
         if not t0:
             t0.append(msg.timestamp)

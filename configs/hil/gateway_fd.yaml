@@ -18,8 +18,6 @@ loop:
   startup_timeout_s: 30
 
 outputs:
-  road_estimate_period_s: 0.010
-  estimator_status_period_s: 0.100
   converged_theta_std: 0.08
   fd: true
 

@@ -36,7 +36,7 @@ from cantools.database.can.message import Message
 from roadest_can.carsim.run import CarRun, Snapshot
 from roadest_can.carsim.scenario import WHEEL_KEYS, Fault, FaultKind, Sensors
 from roadest_can.protocol.codec import Encoder
-from roadest_can.protocol.dbc import load_dbc, roadest_db
+from roadest_can.protocol.dbc import frame_id, load_dbc, roadest_db
 from roadest_can.protocol.e2e import COUNTER_MODULUS, default_data_id, protect
 from roadest_can.resources import dbc_path
 from roadest_can.vehicle.profile import GRAVITY_M_S2
@@ -47,9 +47,9 @@ KINEMATICS_ID = 0x24
 BRAKE_MODULE_ID = 0x226
 SPEED_ID = 0xB4
 ENG2F41_ID = 0x77
-SIM_TRUTH_ID = 0x7F0
-SIM_TRUTH_CAR_ID = 0x7F1
-SIM_TRUTH_TYRE_ID = 0x7F2
+SIM_TRUTH_ID = frame_id("SimTruth")  # dbc/roadest.dbc
+SIM_TRUTH_CAR_ID = frame_id("SimTruthCar")
+SIM_TRUTH_TYRE_ID = frame_id("SimTruthTyre")
 KMH_PER_M_S = 3.6
 BRAKE_PRESSED_BAR = 2.0  #: bar, the pedal switch closes at about this master pressure
 

@@ -41,18 +41,19 @@ from roadest_can.canlog import Frame, iter_log
 from roadest_can.errors import BusError, ConfigError, FrameError, InputFileError
 from roadest_can.outfile import AtomicFile, check_outputs
 from roadest_can.protocol.codec import STATUS_COUNT_MODULUS, decode_frame
+from roadest_can.protocol.dbc import frame_id
 from roadest_can.protocol.status import Status
 from roadest_can.scoring import CarEstimate, CarScore, CarScorer, CarTruth, Score, ThetaScorer
 from roadest_can.vehicle.road_class import classify_mu
 
 log = logging.getLogger(__name__)
 
-SIM_TRUTH_ID = 0x7F0
-SIM_TRUTH_CAR_ID = 0x7F1
-SIM_TRUTH_TYRE_ID = 0x7F2
-ROAD_ESTIMATE_ID = 0x300
-ESTIMATOR_STATUS_ID = 0x301
-ROAD_CONDITION_ID = 0x302
+SIM_TRUTH_ID = frame_id("SimTruth")
+SIM_TRUTH_CAR_ID = frame_id("SimTruthCar")
+SIM_TRUTH_TYRE_ID = frame_id("SimTruthTyre")
+ROAD_ESTIMATE_ID = frame_id("RoadEstimate")
+ESTIMATOR_STATUS_ID = frame_id("EstimatorStatus")
+ROAD_CONDITION_ID = frame_id("RoadCondition")
 SCORED_IDS = (
     SIM_TRUTH_ID, SIM_TRUTH_CAR_ID, SIM_TRUTH_TYRE_ID, ROAD_ESTIMATE_ID, ESTIMATOR_STATUS_ID,
     ROAD_CONDITION_ID,
@@ -253,14 +254,16 @@ def _missing(collector: ScoreCollector) -> str:
     """What the recording lacks for a score (empty when it has both kinds of frame)."""
     if collector.truth_frames == 0:
         return (
-            f"no SimTruth frames (0x7F0) to score against ({collector.estimate_frames} "
-            "RoadEstimate): record the virtual ECU's frames with the estimates, e.g. "
+            f"no SimTruth frames (0x{SIM_TRUTH_ID:X}) to score against "
+            f"({collector.estimate_frames} RoadEstimate): record the virtual ECU's frames with "
+            "the estimates, e.g. "
             "'roadest-can replay IN.log --merge --out OUT.log', which keeps the input"
         )
     if collector.estimate_frames < 2:
         return (
-            f"{collector.estimate_frames} RoadEstimate frames (0x300), need at least 2: run "
-            "the gateway on the log first ('roadest-can replay IN.log --merge --out OUT.log')"
+            f"{collector.estimate_frames} RoadEstimate frames (0x{ROAD_ESTIMATE_ID:X}), need at "
+            "least 2: run the gateway on the log first "
+            "('roadest-can replay IN.log --merge --out OUT.log')"
         )
     return ""
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import can
 import numpy as np
@@ -22,17 +22,21 @@ from roadest_can.physics.params import VehicleParams
 from roadest_can.physics.scenario import Scenario
 from roadest_can.physics.simulator import WheelPlant
 from roadest_can.protocol.codec import Encoder
+from roadest_can.protocol.dbc import cycle_time_s, frame_id
 
-WHEEL_SPEED_ID = 0x100
-WHEEL_TORQUE_ID = 0x101
-SIM_TRUTH_ID = 0x7F0
-OUR_IDS = {WHEEL_SPEED_ID, WHEEL_TORQUE_ID, 0x300, 0x301, SIM_TRUTH_ID}
+#: the messages of dbc/roadest.dbc that foreign traffic must not use
+OUR_MESSAGES = ("WheelSpeed", "WheelTorque", "RoadEstimate", "EstimatorStatus", "SimTruth")
+
+
+def _sim_truth_rate_hz() -> float:
+    return 1.0 / cycle_time_s("SimTruth")
 
 
 @dataclass(frozen=True)
 class TrafficConfig:
     input_rate_hz: float | None = None  #: WheelSpeed/WheelTorque rate (None: the scenario's)
-    truth_rate_hz: float = 100.0  #: SimTruth rate (GenMsgCycleTime 10 ms)
+    #: SimTruth rate (default: its GenMsgCycleTime in dbc/roadest.dbc)
+    truth_rate_hz: float = field(default_factory=_sim_truth_rate_hz)
     start_time_s: float = 0.0  #: timestamp of t = 0 (logs); real time adds the wall clock
     channel: str = "vcan0"
 
@@ -64,6 +68,8 @@ def generate(
     traffic = traffic or TrafficConfig()
     injector = injector or FaultInjector(faults or FaultConfig())
     encoder = Encoder()
+    wheel_speed_id, wheel_torque_id = frame_id("WheelSpeed"), frame_id("WheelTorque")
+    our_ids = {frame_id(name) for name in OUR_MESSAGES}
     rate = traffic.input_rate_hz or scenario.rate_hz
     base_dt = 1.0 / max(scenario.rate_hz, rate, 1000.0)
     n_steps = int(math.floor(scenario.duration_s / base_dt + 1e-9))
@@ -88,9 +94,9 @@ def generate(
         theta = scenario.theta_at(t)
         if torque.due(t, tol):
             msg = encoder.wheel_torque(stamp, u)
-            data = injector.apply(WHEEL_TORQUE_ID, msg.data)
+            data = injector.apply(wheel_torque_id, msg.data)
             if data is not None:
-                yield _frame(stamp, WHEEL_TORQUE_ID, data, chan)
+                yield _frame(stamp, wheel_torque_id, data, chan)
         if speed.due(t, tol):
             y = omega + noise_std * rng.standard_normal() if noise_std else omega
             if injector.frozen(t):
@@ -98,15 +104,15 @@ def generate(
                 y = frozen_omega
                 injector.counts.frozen += 1
             msg = encoder.wheel_speed(stamp, y)
-            data = injector.apply(WHEEL_SPEED_ID, msg.data)
+            data = injector.apply(wheel_speed_id, msg.data)
             if data is not None:
-                yield _frame(stamp, WHEEL_SPEED_ID, data, chan)
+                yield _frame(stamp, wheel_speed_id, data, chan)
         if truth.due(t, tol):
             msg = encoder.sim_truth(stamp, theta, v, z)
             msg.channel = chan
             yield msg
-        for frame_id, payload in injector.foreign_frames(base_dt, OUR_IDS):
-            yield _frame(stamp, frame_id, payload, chan)
+        for foreign_id, payload in injector.foreign_frames(base_dt, our_ids):
+            yield _frame(stamp, foreign_id, payload, chan)
         if k < n_steps:
             plant.advance(base_dt, u, theta)
 

@@ -21,6 +21,7 @@ import can
 from roadest_can.errors import ConfigError
 from roadest_can.estimators.config import EstimatorConfig
 from roadest_can.protocol.counter import CounterConfig
+from roadest_can.protocol.dbc import cycle_time_s
 from roadest_can.protocol.freshness import FreshnessConfig
 from roadest_can.resources import config_path
 from roadest_can.systemd.status_file import status_path
@@ -86,8 +87,12 @@ class LoopConfig:
 
 @dataclass(frozen=True)
 class OutputConfig:
-    road_estimate_period_s: float = 0.010  #: GenMsgCycleTime of RoadEstimate
-    estimator_status_period_s: float = 0.100  #: GenMsgCycleTime of EstimatorStatus
+    #: s; default the DBC's GenMsgCycleTime of RoadEstimate (a value here overrides the DBC)
+    road_estimate_period_s: float = field(default_factory=lambda: cycle_time_s("RoadEstimate"))
+    #: s; default the DBC's GenMsgCycleTime of EstimatorStatus
+    estimator_status_period_s: float = field(
+        default_factory=lambda: cycle_time_s("EstimatorStatus")
+    )
     fd: bool = False  #: send our frames as CAN FD (the bus must be fd too)
     converged_theta_std: float = 0.08  #: status CONVERGING while theta_std is above this
     #: s; after a gap between samples longer than this the filter restarts from the held theta

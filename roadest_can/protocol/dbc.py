@@ -8,7 +8,7 @@ import re
 from pathlib import Path
 
 import cantools
-from cantools.database import Database
+from cantools.database import Database, Message
 
 from roadest_can.errors import ConfigError
 from roadest_can.resources import dbc_path
@@ -60,3 +60,25 @@ def _load_cached(path: str) -> Database:
 def roadest_db(path: str | os.PathLike[str] | None = None) -> Database:
     """The project's own ``dbc/roadest.dbc`` (or a compatible file), loaded once per process."""
     return _load_cached(str(Path(path).resolve() if path is not None else dbc_path()))
+
+
+def _message(name: str, path: str | os.PathLike[str] | None) -> Message:
+    db = roadest_db(path)
+    try:
+        return db.get_message_by_name(name)
+    except KeyError:
+        raise ConfigError(path or dbc_path(), f"message {name}", "not in the DBC") from None
+
+
+def frame_id(name: str, path: str | os.PathLike[str] | None = None) -> int:
+    """The frame id of message ``name`` of ``dbc/roadest.dbc`` (or the DBC at ``path``): the
+    one place our ids come from."""
+    return int(_message(name, path).frame_id)
+
+
+def cycle_time_s(name: str, path: str | os.PathLike[str] | None = None) -> float:
+    """s, the ``GenMsgCycleTime`` of message ``name`` of ``dbc/roadest.dbc`` (or ``path``)."""
+    cycle_ms = _message(name, path).cycle_time
+    if not cycle_ms or cycle_ms <= 0:
+        raise ConfigError(path or dbc_path(), f"message {name}", "has no GenMsgCycleTime")
+    return cycle_ms / 1000.0

@@ -136,3 +136,27 @@ def test_loader_wraps_strict_overlap_with_message_and_signal(tmp_path) -> None:
 def test_loader_missing_file(tmp_path) -> None:
     with pytest.raises(ConfigError, match="not found"):
         load_dbc(tmp_path / "nope.dbc")
+
+
+def test_ids_and_cycle_times_are_read_from_the_dbc_only(tmp_path):
+    """The code has no frame id or cycle time of its own: a DBC that moves RoadEstimate and
+    slows it down is what frame_id, cycle_time_s (and so the output schedule) report."""
+    from roadest_can.gateway.config import OutputConfig
+    from roadest_can.protocol.dbc import cycle_time_s, frame_id
+
+    db = cantools.database.load_file(dbc_path())
+    road = db.get_message_by_name("RoadEstimate")
+    assert frame_id("RoadEstimate") == road.frame_id
+    assert OutputConfig().road_estimate_period_s == road.cycle_time / 1000.0
+    status = db.get_message_by_name("EstimatorStatus")
+    assert OutputConfig().estimator_status_period_s == status.cycle_time / 1000.0
+    text = dbc_path().read_text()
+    moved = tmp_path / "moved.dbc"
+    moved.write_text(
+        text.replace(" 768 ", " 1000 ").replace('"GenMsgCycleTime" BO_ 1000 10;',
+                                                '"GenMsgCycleTime" BO_ 1000 20;')
+    )  # fmt: skip
+    assert frame_id("RoadEstimate", moved) == 1000
+    assert cycle_time_s("RoadEstimate", moved) == 0.020
+    with pytest.raises(ConfigError, match="message NoSuchFrame: not in the DBC"):
+        frame_id("NoSuchFrame")
