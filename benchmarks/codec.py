@@ -16,7 +16,7 @@ from cantools.autosar.end_to_end import compute_profile2_crc
 from benchmarks.common import paper_frames, ratio, side_by_side
 from roadest_can.protocol.codec import Encoder
 from roadest_can.protocol.dbc import roadest_db
-from roadest_can.protocol.gate import InputGate
+from roadest_can.protocol.gate_builder import roadest_gate
 from roadest_can.protocol.status import Status
 
 GATE_TARGET = 1.5  #: gating may cost at most 1.5x bare cantools decode
@@ -42,7 +42,7 @@ def run(quick: bool) -> dict[str, Any]:
     payloads = [bytes(m.data) for m in frames]
     repeat = 3 if quick else 7
 
-    gates = [InputGate.roadest() for _ in range(4 * repeat)]  # fresh state per run, built untimed
+    gates = [roadest_gate() for _ in range(4 * repeat)]  # fresh state per run, built untimed
 
     def gate_all() -> None:
         process = gates.pop().process
@@ -101,7 +101,7 @@ def agreement(frames: list[Any], rows: list[Any]) -> dict[str, int]:
     db = roadest_db()
     speed = db.get_message_by_name("WheelSpeed")
     road = db.get_message_by_name("RoadEstimate")
-    gate = InputGate.roadest()
+    gate = roadest_gate()
     decode_mismatch = 0
     for msg in frames:
         sample = gate.process(msg)

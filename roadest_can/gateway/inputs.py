@@ -7,7 +7,8 @@ from collections.abc import Callable
 from pathlib import Path
 
 from roadest_can.gateway.config import InputsConfig
-from roadest_can.protocol.gate import GateConfig, InputGate
+from roadest_can.protocol.gate import InputGate
+from roadest_can.protocol.gate_builder import GateConfig, roadest_gate, signal_map_gate
 from roadest_can.protocol.signal_map import (
     SignalMap,
     VehicleSignalMap,
@@ -23,8 +24,8 @@ def build_gate(config: InputsConfig, source: str) -> InputGate:
     if path is None:
         gate_config = GateConfig(config.freshness, config.counter, config.data_ids,
                                  config.log_interval_s)  # fmt: skip
-        return InputGate.roadest(gate_config)
-    return InputGate.from_signal_map(load_signal_map(path), config.freshness, config.log_interval_s)
+        return roadest_gate(gate_config)
+    return signal_map_gate(load_signal_map(path), config.freshness, config.log_interval_s)
 
 
 def _map_path(config: InputsConfig, source: str) -> Path | None:

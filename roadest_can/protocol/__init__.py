@@ -7,7 +7,8 @@ from roadest_can.protocol.codec import Encoder, decode_frame
 from roadest_can.protocol.counter import CounterConfig, CounterSupervisor, CounterVerdict
 from roadest_can.protocol.dbc import load_dbc, roadest_db
 from roadest_can.protocol.freshness import FreshnessConfig, InputState, InputValidity
-from roadest_can.protocol.gate import GateConfig, InputGate, InputSample, RejectReason, Validity
+from roadest_can.protocol.gate import InputGate, InputSample, RejectReason, Validity
+from roadest_can.protocol.gate_builder import GateConfig, roadest_gate, signal_map_gate
 from roadest_can.protocol.signal_map import SignalMap, load_signal_map, signal_map_from_mapping
 from roadest_can.protocol.status import Status, worst
 
@@ -30,6 +31,8 @@ __all__ = [
     "load_dbc",
     "load_signal_map",
     "roadest_db",
+    "roadest_gate",
+    "signal_map_gate",
     "signal_map_from_mapping",
     "worst",
 ]

@@ -14,9 +14,8 @@ from __future__ import annotations
 import enum
 import logging
 import math
-import os
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import can
@@ -25,20 +24,17 @@ from cantools.database.can.message import Message
 from roadest_can.errors import ConfigError
 from roadest_can.frame import Frame
 from roadest_can.pickling import reduce_dataclass
-from roadest_can.protocol.checksum import ChecksumFn, make_checksum
-from roadest_can.protocol.counter import CounterConfig, CounterSupervisor, CounterVerdict
-from roadest_can.protocol.dbc import roadest_db
-from roadest_can.protocol.e2e import default_data_id, profile2_crc_for
+from roadest_can.protocol.checksum import ChecksumFn
+from roadest_can.protocol.counter import CounterSupervisor, CounterVerdict
+from roadest_can.protocol.e2e import profile2_crc_for
 from roadest_can.protocol.freshness import (
     Freshness,
-    FreshnessConfig,
     InputState,
     InputValidity,
     absent,
 )
 from roadest_can.protocol.layout import compile_values
 from roadest_can.protocol.ratelimit import RateLimitedLog
-from roadest_can.protocol.signal_map import InputMap, SignalMap
 from roadest_can.protocol.status import Status
 
 log = logging.getLogger(__name__)
@@ -143,22 +139,7 @@ class Validity:
         return reduce_dataclass(self)  # compiled: pickle through __init__
 
 
-@dataclass(frozen=True)
-class GateConfig:
-    """Gate settings for inputs read from ``dbc/roadest.dbc``."""
-
-    freshness: FreshnessConfig = field(default_factory=FreshnessConfig)
-    counter: CounterConfig = field(default_factory=CounterConfig)
-    #: message name -> E2E data ID (default: low byte of the frame id)
-    data_ids: dict[str, int] = field(default_factory=dict)
-    #: s between two log records of the same reject reason
-    log_interval_s: float = 1.0
-
-    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
-        return reduce_dataclass(self)  # compiled: pickle through __init__
-
-
-class _Input:
+class GateInput:
     """Everything the hot path needs about one input message, looked up once.
 
     ``values(payload)`` gives the used signals as one tuple: the ``fields`` first, then the
@@ -246,27 +227,18 @@ def _cantools_values(
     return values
 
 
-def _fields(message: Message, names: tuple[str, ...]) -> tuple[tuple[str, float, float], ...]:
-    out = []
-    for name in names:
-        signal = message.get_signal_by_name(name)
-        low = -math.inf if signal.minimum is None else float(signal.minimum)
-        high = math.inf if signal.maximum is None else float(signal.maximum)
-        out.append((name, low, high))
-    return tuple(out)
-
-
 class InputGate:
     """Classifies received frames into estimator inputs and rejections.
 
-    Build it with :meth:`roadest` (``WheelSpeed``/``WheelTorque`` of ``dbc/roadest.dbc``) or
-    :meth:`from_signal_map` (another vehicle's DBC). Attributes: ``accepted`` (frames passed on),
-    ``ignored`` (ids that are not inputs), ``rejections`` (count per :class:`RejectReason`).
+    Built by :mod:`roadest_can.protocol.gate_builder` (``roadest_gate``: ``WheelSpeed`` and
+    ``WheelTorque`` of ``dbc/roadest.dbc``; ``signal_map_gate``: another vehicle's DBC).
+    Attributes: ``accepted`` (frames passed on), ``ignored`` (ids that are not inputs),
+    ``rejections`` (count per :class:`RejectReason`).
     """
 
-    def __init__(self, inputs: list[_Input], source: str, log_interval_s: float = 1.0) -> None:
-        self._inputs: dict[int, _Input] = {}
-        self._by_kind: dict[str, _Input] = {}
+    def __init__(self, inputs: list[GateInput], source: str, log_interval_s: float = 1.0) -> None:
+        self._inputs: dict[int, GateInput] = {}
+        self._by_kind: dict[str, GateInput] = {}
         for inp in inputs:
             if inp.frame_id in self._inputs:
                 raise ConfigError(source, inp.kind, f"frame id {inp.frame_id:#x} used twice")
@@ -281,75 +253,6 @@ class InputGate:
         self.ignored = 0
         self.rejections: dict[RejectReason, int] = dict.fromkeys(RejectReason, 0)
         self._log = RateLimitedLog(log, log_interval_s)
-
-    # ----------------------------------------------------------------- construction
-    @classmethod
-    def roadest(
-        cls, config: GateConfig | None = None, dbc: str | os.PathLike[str] | None = None
-    ) -> InputGate:
-        """The gate for ``WheelSpeed`` (0x100) and ``WheelTorque`` (0x101) of the roadest DBC."""
-        config = config or GateConfig()
-        db = roadest_db(dbc)
-        inputs = []
-        for kind, name, signal in (
-            ("omega", "WheelSpeed", "omega"),
-            ("torque", "WheelTorque", "torque"),
-        ):
-            message = db.get_message_by_name(name)
-            inputs.append(
-                _Input(
-                    kind,
-                    message,
-                    _fields(message, (signal,)),
-                    1.0,
-                    Freshness(config.freshness),
-                    "counter",
-                    CounterSupervisor(config.counter),
-                    crc_data_id=config.data_ids.get(name, default_data_id(message.frame_id)),
-                )
-            )
-        return cls(inputs, str(dbc or "dbc/roadest.dbc"), config.log_interval_s)
-
-    @classmethod
-    def from_signal_map(
-        cls,
-        signal_map: SignalMap,
-        freshness: FreshnessConfig | None = None,
-        log_interval_s: float = 1.0,
-    ) -> InputGate:
-        """The gate for the inputs of a validated :class:`SignalMap`."""
-        freshness = freshness or FreshnessConfig()
-        inputs = []
-        for spec in signal_map.inputs():
-            inputs.append(cls._mapped_input(signal_map, spec, freshness))
-        return cls(inputs, signal_map.source, log_interval_s)
-
-    @staticmethod
-    def _mapped_input(signal_map: SignalMap, spec: InputMap, freshness: FreshnessConfig) -> _Input:
-        message = signal_map.database.get_message_by_name(spec.message)
-        if spec.period_s is not None:
-            freshness = FreshnessConfig(
-                timeout_factor=freshness.timeout_factor, period_s=spec.period_s
-            )
-        checksum = None
-        if spec.checksum is not None:
-            checksum = make_checksum(
-                spec.checksum.algorithm,
-                message.get_signal_by_name(spec.checksum.signal),
-                message.length,
-                spec.checksum.data_id,
-            )
-        return _Input(
-            spec.kind,
-            message,
-            _fields(message, spec.signals),
-            spec.factor_to_si,
-            Freshness(freshness),
-            None if spec.counter is None else spec.counter.signal,
-            None if spec.counter is None else CounterSupervisor(spec.counter.config),
-            checksum=checksum,
-            checksum_signal=None if spec.checksum is None else spec.checksum.signal,
-        )
 
     # ----------------------------------------------------------------- queries
     @property

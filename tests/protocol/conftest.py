@@ -10,7 +10,7 @@ import cantools
 import pytest
 from cantools.database import Database
 
-from roadest_can.protocol import Encoder, InputGate
+from roadest_can.protocol import Encoder, InputGate, roadest_gate
 from roadest_can.protocol.checksum import make_checksum
 
 DATA = Path(__file__).parent / "data"
@@ -23,7 +23,7 @@ def encoder() -> Encoder:
 
 @pytest.fixture
 def gate() -> InputGate:
-    return InputGate.roadest()
+    return roadest_gate()
 
 
 @dataclass

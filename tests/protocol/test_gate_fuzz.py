@@ -11,7 +11,13 @@ from conftest import DATA  # noqa: I001  (the test directory is on sys.path)
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from roadest_can.protocol import InputGate, RejectReason, load_signal_map
+from roadest_can.protocol import (
+    InputGate,
+    RejectReason,
+    load_signal_map,
+    roadest_gate,
+    signal_map_gate,
+)
 from roadest_can.protocol.e2e import profile2_crc
 
 INPUT_IDS = (0x100, 0x101)
@@ -78,8 +84,8 @@ def frames_from(blob: bytes) -> list[can.Message]:
     return out
 
 
-ROADEST = InputGate.roadest()
-MAPPED = InputGate.from_signal_map(load_signal_map(DATA / "production_style.yaml"))
+ROADEST = roadest_gate()
+MAPPED = signal_map_gate(load_signal_map(DATA / "production_style.yaml"))
 
 
 # 1,000 examples of at least 10 frames each (an 800-byte string, at most 73 bytes a frame) give

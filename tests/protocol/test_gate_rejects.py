@@ -11,7 +11,14 @@ import struct
 import can
 import pytest
 
-from roadest_can.protocol import InputGate, InputSample, RejectReason, Status, load_signal_map
+from roadest_can.protocol import (
+    InputGate,
+    InputSample,
+    RejectReason,
+    Status,
+    load_signal_map,
+    signal_map_gate,
+)
 from roadest_can.protocol.e2e import protect
 
 R = RejectReason
@@ -115,7 +122,7 @@ def test_not_finite_from_float_signal(tmp_path) -> None:
     sm.write_text(
         f"dbc: {dbc}\nwheel_radius_m: 0.3\nomega: {{message: SPEEDS, signal: W, unit: rad/s}}\n"
     )
-    gate = InputGate.from_signal_map(load_signal_map(sm))
+    gate = signal_map_gate(load_signal_map(sm))
     assert gate.process(frame(struct.pack("<f", 3.5), frame_id=16)).value == 3.5
     for bad in (math.nan, math.inf):
         assert gate.process(frame(struct.pack("<f", bad), frame_id=16, t_s=1.0)) is None

@@ -11,7 +11,7 @@ import yaml
 from conftest import DATA  # noqa: I001  (the test directory is on sys.path)
 
 from roadest_can.errors import ConfigError
-from roadest_can.protocol import InputGate, InputState, RejectReason, Status, load_signal_map
+from roadest_can.protocol import InputState, RejectReason, Status, load_signal_map, signal_map_gate
 from roadest_can.resources import config_path
 
 RADIUS_M = 0.3
@@ -50,7 +50,7 @@ def busy_traffic(rng: np.random.Generator, t_s: float) -> list[can.Message]:
 
 
 def test_production_dbc_on_a_busy_bus(car) -> None:
-    gate = InputGate.from_signal_map(load_signal_map(DATA / "production_style.yaml"))
+    gate = signal_map_gate(load_signal_map(DATA / "production_style.yaml"))
     rng = np.random.default_rng(42)
     omega, torque = [], []
     t = 0.0
@@ -84,7 +84,7 @@ def test_production_dbc_on_a_busy_bus(car) -> None:
 
 
 def test_foreign_checksum_and_counter_are_checked(car) -> None:
-    gate = InputGate.from_signal_map(load_signal_map(DATA / "production_style.yaml"))
+    gate = signal_map_gate(load_signal_map(DATA / "production_style.yaml"))
     assert gate.process(car.wheel_speeds(0.0, (50, 50, 50, 50))) is not None
     bad = car.wheel_speeds(0.0125, (50, 50, 50, 50))
     bad.data[2] ^= 0x01  # a wheel speed bit: the 4-bit sum no longer matches
@@ -99,7 +99,7 @@ def test_foreign_checksum_and_counter_are_checked(car) -> None:
 
 def test_example_config_without_torque_degrades(tmp_path) -> None:
     signal_map = load_signal_map(config_path("signal_maps/toyota_like.yaml"))
-    gate = InputGate.from_signal_map(signal_map)
+    gate = signal_map_gate(signal_map)
     message = signal_map.database.get_message_by_name("WHEEL_SPEEDS")
     values = {s.name: 36.0 for s in message.signals}
     for i in range(10):
@@ -185,7 +185,7 @@ def test_unit_conversions(tmp_path) -> None:
                 }
             )
         )
-        gate = InputGate.from_signal_map(load_signal_map(path))
+        gate = signal_map_gate(load_signal_map(path))
         data = int(round(value / 0.01)).to_bytes(2, "little")
         sample = gate.process(can.Message(arbitration_id=16, is_extended_id=False, data=data))
         assert sample is not None and sample.value == pytest.approx(expected, rel=1e-9)
