@@ -91,7 +91,7 @@ fuzz: venv
 lint: venv
 	$(VENV)/bin/ruff check roadest_can tools tests benchmarks setup.py
 	$(VENV)/bin/ruff format --check roadest_can tools tests benchmarks setup.py
-	$(VENV)/bin/mypy
+	$(VENV)/bin/mypy  # strict (pyproject.toml [tool.mypy]): the package and tools/roadest_vm
 
 bench: venv
 	$(PY) benchmarks/run.py --out benchmarks/results.json

@@ -15,6 +15,7 @@ import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import can
 
@@ -207,7 +208,7 @@ def _plot(rec: Recording, scenario: Scenario, path: Path) -> None:
     plt.close(fig)
 
 
-def _markdown(doc: dict) -> str:
+def _markdown(doc: dict[str, Any]) -> str:
     s = doc["score"]
     lines = [
         f"# roadest-can demo: {doc['scenario']} on {doc['bus']}",

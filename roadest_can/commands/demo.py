@@ -11,7 +11,7 @@ from roadest_can.gateway.daemon import config_for
 from roadest_can.physics.scenario import load_scenario
 
 
-def add_subparser(subparsers: argparse._SubParsersAction) -> None:
+def add_subparser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     parser = subparsers.add_parser("demo", help="the embedded default: ECU + gateway, scored",
                                    description=__doc__)  # fmt: skip
     parser.add_argument("--scenario", default="paper", help="scenario name or YAML path")

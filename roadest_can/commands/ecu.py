@@ -38,7 +38,7 @@ from roadest_can.vehicle.profile import load_vehicle_profile, vehicle_profile_pa
 log = logging.getLogger(__name__)
 
 
-def add_subparser(subparsers: argparse._SubParsersAction) -> None:
+def add_subparser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     parser = subparsers.add_parser(
         "ecu", help="virtual ECU: play a scenario's wheel frames onto a bus or into a candump log",
         description=__doc__,

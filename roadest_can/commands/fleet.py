@@ -24,7 +24,7 @@ log = logging.getLogger(__name__)
 EXTRA_MODULES = ("dask", "distributed", "pandas", "pyarrow", "tqdm", "matplotlib")
 
 
-def add_subparser(subparsers: argparse._SubParsersAction) -> None:
+def add_subparser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     parser = subparsers.add_parser(
         "fleet", help="replay many logs on Dask into one fleet table", description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -95,7 +95,9 @@ def run(args: argparse.Namespace) -> int:
             outcomes = run_jobs(client, jobs, progress.update)
         finally:
             progress.close()
-        scheduler = client.scheduler.address
+        rpc = client.scheduler
+        assert rpc is not None and rpc.address is not None  # open_client's client is connected
+        scheduler = str(rpc.address)
     wall_s = time.perf_counter() - started
     run_info = FleetRun(outcomes, workers, wall_s, scheduler)
     write_outputs(out_dir, run_info)

@@ -8,7 +8,7 @@ from roadest_can.argtypes import duration_s
 from roadest_can.gateway.daemon import GatewayDaemon, apply_vehicle_flags, config_for
 
 
-def add_subparser(subparsers: argparse._SubParsersAction) -> None:
+def add_subparser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     parser = subparsers.add_parser(
         "gateway", help="run the road-condition estimator on a CAN bus", description=__doc__
     )

@@ -16,7 +16,7 @@ from roadest_can.systemd.status_file import assess, read_status, status_path
 DEFAULT_MAX_AGE_S = 10.0
 
 
-def add_subparser(subparsers: argparse._SubParsersAction) -> None:
+def add_subparser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     parser = subparsers.add_parser(
         "health",
         help="check the running gateway through its status file (exit 0 healthy, 1 not)",

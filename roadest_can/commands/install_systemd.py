@@ -21,7 +21,7 @@ from roadest_can.systemd.install import (
 )
 
 
-def add_subparser(subparsers: argparse._SubParsersAction) -> None:
+def add_subparser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     parser = subparsers.add_parser(
         "install-systemd",
         help="install (or --uninstall) the systemd units and a default config",

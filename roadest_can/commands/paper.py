@@ -40,7 +40,7 @@ from roadest_can.resources import config_path
 log = logging.getLogger(__name__)
 
 
-def add_subparser(subparsers: argparse._SubParsersAction) -> None:
+def add_subparser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     parser = subparsers.add_parser(
         "paper",
         help="run the paper's experiments (Fig. 4-9) and the estimator comparison",

@@ -23,7 +23,7 @@ from roadest_can.replay import DEFAULT_MAX_GAP_S, replay, stderr_progress
 log = logging.getLogger(__name__)
 
 
-def add_subparser(subparsers: argparse._SubParsersAction) -> None:
+def add_subparser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     parser = subparsers.add_parser(
         "replay", help="run the estimator over a candump log (or any python-can log)",
         description=__doc__,

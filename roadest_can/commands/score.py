@@ -37,8 +37,9 @@ from typing import Any
 import can
 
 from roadest_can.argtypes import duration_s
-from roadest_can.canlog import Frame, iter_log
+from roadest_can.canlog import iter_log
 from roadest_can.errors import BusError, ConfigError, FrameError, InputFileError
+from roadest_can.frame import Frame
 from roadest_can.outfile import AtomicFile, check_outputs
 from roadest_can.protocol.codec import STATUS_COUNT_MODULUS, decode_frame
 from roadest_can.protocol.dbc import frame_id
@@ -205,7 +206,7 @@ class ScoreCollector:
         }
 
 
-def add_subparser(subparsers: argparse._SubParsersAction) -> None:
+def add_subparser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     parser = subparsers.add_parser(
         "score", help="theta error of RoadEstimate against SimTruth, live or from a log",
         description=__doc__,

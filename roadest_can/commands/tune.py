@@ -27,7 +27,7 @@ from roadest_can.resources import data_root
 log = logging.getLogger(__name__)
 
 
-def add_subparser(subparsers: argparse._SubParsersAction) -> None:
+def add_subparser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     parser = subparsers.add_parser(
         "tune",
         help="tune the PI-EKF integral gain K_I against the noise variance R (Fig. 6)",

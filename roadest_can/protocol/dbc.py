@@ -9,6 +9,7 @@ from pathlib import Path
 
 import cantools
 from cantools.database import Database, Message
+from cantools.database.errors import Error as CantoolsError
 
 from roadest_can.errors import ConfigError
 from roadest_can.resources import dbc_path
@@ -40,7 +41,7 @@ def load_dbc(path: str | os.PathLike[str], strict: bool = True) -> Database:
         raise ConfigError(path, "file", "not found")
     try:
         db = cantools.database.load_file(path, database_format="dbc", strict=strict)
-    except (cantools.database.Error, ValueError, KeyError, IndexError, UnicodeDecodeError) as exc:
+    except (CantoolsError, ValueError, KeyError, IndexError, UnicodeDecodeError) as exc:
         text = str(exc).strip() or type(exc).__name__
         unwrapped = _WRAPPED.match(text)  # cantools wraps the cause as 'DBC: "..."'
         text = unwrapped.group(1) if unwrapped else text

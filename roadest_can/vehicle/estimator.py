@@ -29,7 +29,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeVar, cast
 
 import numpy as np
 
@@ -37,6 +37,8 @@ from roadest_can.errors import ConfigError, InvalidInputError
 from roadest_can.typed_config import build
 from roadest_can.vehicle.profile import GRAVITY_M_S2, VehicleProfile, Wheel
 from roadest_can.vehicle.road_class import RoadClass, classify_theta
+
+_T = TypeVar("_T")
 
 WHEEL_KIND = {
     Wheel.FL: "wheel_fl",
@@ -215,7 +217,7 @@ class _ThetaGrid:
         return w.ravel()
 
     def theta_marginal(self) -> np.ndarray:
-        return self.weights.reshape(self.shape[0], -1).sum(axis=1)
+        return cast(np.ndarray, self.weights.reshape(self.shape[0], -1).sum(axis=1))
 
 
 class VehicleEstimator:
@@ -279,12 +281,12 @@ class VehicleEstimator:
         self._memo_values = {}
 
     # ------------------------------------------------------------------ read-outs
-    def _memo(self, key: str, compute: Callable[[], Any]) -> Any:
+    def _memo(self, key: str, compute: Callable[[], _T]) -> _T:
         """Read-outs are computed once per step (the status of every output tick asks)."""
         memo = self._memo_values
         if key not in memo:
             memo[key] = compute()
-        return memo[key]
+        return cast(_T, memo[key])
 
     @property
     def theta(self) -> float:

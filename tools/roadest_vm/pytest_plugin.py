@@ -24,6 +24,7 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -226,7 +227,9 @@ class VcanVmItem(pytest.Item):
     def location_text(self) -> str:
         return f"{self.session_vm.guest}, in the VM"
 
-    def repr_failure(self, excinfo, style=None):  # signature as in pytest.Item
+    def repr_failure(  # signature as in pytest.Item
+        self, excinfo: pytest.ExceptionInfo[BaseException], style: Any = None
+    ) -> Any:
         if isinstance(excinfo.value, HarnessFailure):
             return str(excinfo.value)
         return super().repr_failure(excinfo, style=style)
