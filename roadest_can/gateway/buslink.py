@@ -15,6 +15,8 @@ mode the gate's id filters go to the bus only where they are applied below Pytho
 kernel filters); elsewhere the gate ignores (and counts) the ids it does not know. Sending never
 waits. When the bus goes away (interface down, bus-off, ENOBUFS, the adapter unplugged) the
 failure is counted and logged, and the bus is reopened with exponential backoff until it returns.
+The link's waits (the backoff, the open thread's poll) and the times of its log records go
+through a :class:`LinkClock` (the system's by default), so tests run the backoff on a fake one.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ import time
 from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol
 
 import can
 
@@ -50,6 +52,28 @@ def _error_number(exc: Exception) -> int | None:
     return None
 
 
+class LinkClock(Protocol):
+    """Where the link's time comes from: the system's monotonic clock, or a test's."""
+
+    def monotonic_s(self) -> float:
+        """s, a monotonic time (for the rate limit of log records)."""
+        ...
+
+    def wait(self, event: threading.Event, timeout_s: float) -> bool:
+        """Wait up to ``timeout_s`` for ``event``; True if it was set."""
+        ...
+
+
+class SystemClock:
+    """:class:`LinkClock` of the system: ``time.monotonic`` and ``Event.wait``."""
+
+    def monotonic_s(self) -> float:
+        return time.monotonic()
+
+    def wait(self, event: threading.Event, timeout_s: float) -> bool:
+        return event.wait(timeout_s)
+
+
 @dataclass
 class BusCounters:
     received: int = 0
@@ -69,10 +93,12 @@ class BusLink:
         config: BusConfig,
         can_filters: Sequence[dict[str, Any]] | None,
         open_bus: Callable[[], can.BusABC] | None = None,
+        clock: LinkClock | None = None,
     ) -> None:
         """``open_bus`` replaces :meth:`open_bus` (the ``can.Bus`` of ``config``), e.g. with a
-        wrapper that fails on demand in tests."""
+        wrapper that fails on demand in tests; ``clock`` replaces the system's clock."""
         self.config = config
+        self._clock: LinkClock = clock or SystemClock()
         self.can_filters = list(can_filters) if can_filters is not None else None
         self._open_bus = open_bus or self.open_bus
         self._read_in_loop = config.receive is ReceiveMode.LOOP
@@ -137,8 +163,8 @@ class BusLink:
             # ``loop`` mode that may be this send, and then no receive would ever fail.
             gone = self._read_in_loop and _error_number(exc) in LINK_GONE_ERRNOS
             self._warn.warning(
-                "send", time.monotonic(), "CAN send failed (%s): %s%s", type(exc).__name__, exc,
-                "; reopening the bus" if gone else "",
+                "send", self._clock.monotonic_s(), "CAN send failed (%s): %s%s",
+                type(exc).__name__, exc, "; reopening the bus" if gone else "",
             )  # fmt: skip
             if gone:
                 self._reopen_later()
@@ -205,11 +231,11 @@ class BusLink:
     def _receive_failed(self, exc: Exception) -> None:
         self.counters.receive_errors += 1
         self._warn.warning(
-            "recv", time.monotonic(), "CAN receive failed (%s), reopening the bus", exc
+            "recv", self._clock.monotonic_s(), "CAN receive failed (%s), reopening the bus", exc
         )
 
     def _back_off(self) -> None:
-        self._stop.wait(self._backoff_s)
+        self._clock.wait(self._stop, self._backoff_s)
         self._backoff_s = min(self._backoff_s * 2, self.config.reconnect_max_s)
 
     def _open(self) -> bool:
@@ -219,7 +245,7 @@ class BusLink:
             self.counters.open_failures += 1
             self._warn.warning(
                 "open",
-                time.monotonic(),
+                self._clock.monotonic_s(),
                 "cannot open CAN bus %s:%s (%s), retrying in %.1f s",
                 self.config.interface,
                 self.config.channel,
@@ -241,7 +267,7 @@ class BusLink:
             if self._bus is None and not self._open():
                 continue
             if self._read_in_loop:  # the loop reads; wait for it to find the bus broken
-                if self._failed.wait(1.0) and not self._stop.is_set():
+                if self._clock.wait(self._failed, 1.0) and not self._stop.is_set():
                     self._failed.clear()
                     self._back_off()
                 continue

@@ -11,6 +11,7 @@ from __future__ import annotations
 import dataclasses
 import errno
 import os
+import threading
 import time
 
 import can
@@ -19,6 +20,25 @@ import pytest
 from roadest_can.errors import ConfigError
 from roadest_can.gateway.buslink import BusLink
 from roadest_can.gateway.config import BusConfig, ReceiveMode, load_gateway_config
+
+
+class FakeClock:
+    """The link's clock in these tests: its waits take no time (they only yield to the other
+    threads for at most 1 ms), and each advances the fake time by the whole timeout."""
+
+    def __init__(self) -> None:
+        self.now_s = 0.0
+        self.waits: list[float] = []
+        self._lock = threading.Lock()
+
+    def monotonic_s(self) -> float:
+        return self.now_s
+
+    def wait(self, event: threading.Event, timeout_s: float) -> bool:
+        with self._lock:
+            self.waits.append(timeout_s)
+            self.now_s += timeout_s
+        return event.wait(0.001)
 
 
 class FlakyBus:
@@ -71,10 +91,10 @@ class Received:
 def link(request):
     FlakyBus.down, FlakyBus.refuse_send = False, 0
     config = dataclasses.replace(
-        BusConfig(), interface="virtual", channel="flaky", reconnect_initial_s=0.02,
-        reconnect_max_s=0.1, receive=ReceiveMode(request.param),
+        BusConfig(), interface="virtual", channel="flaky", reconnect_initial_s=0.5,
+        reconnect_max_s=4.0, receive=ReceiveMode(request.param),
     )  # fmt: skip
-    link = BusLink(config, None, open_bus=lambda: FlakyBus(config.channel))
+    link = BusLink(config, None, open_bus=lambda: FlakyBus(config.channel), clock=FakeClock())
     link.start()
     assert link.wait_open(5.0)
     yield link
@@ -153,7 +173,10 @@ def test_a_send_that_finds_the_link_gone_reopens_it_in_loop_mode(link, error, re
     FlakyBus.refuse_send = error
     assert not link.send(msg)
     FlakyBus.refuse_send = 0
-    assert wait_for(lambda: link.counters.opens == 2, timeout_s=1.0) is reopened
+    if reopened:
+        assert wait_for(lambda: link.counters.opens == 2)
+    else:  # the bus stays open: nothing asks the link's thread to reopen it (no waiting)
+        assert not link._failed.is_set() and link.counters.opens == 1
     assert link.send(msg) and link.counters.send_errors == 1
 
 
@@ -233,4 +256,27 @@ def test_receive_queue_is_bounded_and_counts_overflow():
         assert link.counters.overflow == 84
     finally:
         peer.shutdown()
+        link.stop()
+
+
+@pytest.mark.parametrize("receive", list(ReceiveMode))
+def test_the_backoff_doubles_up_to_its_maximum_on_the_links_clock(receive):
+    """Opening fails while the bus is down: the waits between attempts are 0.5, 1, 2, 4, 4 s of
+    the link's clock (a fake one here: 11.5 s of backoff in a few ms), then it opens at once."""
+    FlakyBus.down = True
+    clock = FakeClock()
+    config = dataclasses.replace(
+        BusConfig(), interface="virtual", channel="backoff", reconnect_initial_s=0.5,
+        reconnect_max_s=4.0, receive=receive,
+    )  # fmt: skip
+    link = BusLink(config, None, open_bus=lambda: FlakyBus(config.channel), clock=clock)
+    try:
+        link.start()
+        assert wait_for(lambda: link.counters.open_failures >= 5)
+        FlakyBus.down = False
+        assert link.wait_open(5.0)
+        assert clock.waits[:5] == [0.5, 1.0, 2.0, 4.0, 4.0]
+        assert link.counters.opens == 1
+    finally:
+        FlakyBus.down = False
         link.stop()
