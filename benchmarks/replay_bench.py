@@ -31,10 +31,11 @@ from benchmarks.pipeline import run_pipeline
 from roadest_can.buildinfo import compiled_modules, interpreted_copy
 from roadest_can.canlog import iter_log
 from roadest_can.gateway.config import GatewayConfig, load_gateway_config
+from roadest_can.protocol.dbc import frame_id
 from roadest_can.replay import replay
 from roadest_can.resources import config_path, data_root
 
-INPUT_IDS = {0x100, 0x101}
+INPUT_IDS = {frame_id("WheelSpeed"), frame_id("WheelTorque")}
 
 
 def pi_ekf_config() -> GatewayConfig:
@@ -129,7 +130,7 @@ def run(quick: bool) -> dict[str, Any]:
     results["side_by_side"] = {
         **slice_info,
         "ours_pi_ekf_s": ours_pi, "ours_default_s": ours_default,
-        "default_estimator": default_config.estimator.get("kind"),
+        "default_estimator": default_config.estimator_kind,
         "pipeline_s": base_s,
         "speedup_pi_ekf_vs_pipeline": ratio(base_s, ours_pi),
         "speedup_default_vs_pipeline": ratio(base_s, ours_default),

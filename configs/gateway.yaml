@@ -16,8 +16,7 @@ loop:
   timer_slack_ns: 1000        # the loop thread's timer slack (Linux default 50 us: late ticks)
 
 outputs:
-  road_estimate_period_s: 0.010      # RoadEstimate, GenMsgCycleTime 10 ms
-  estimator_status_period_s: 0.100   # EstimatorStatus, GenMsgCycleTime 100 ms
+  # RoadEstimate and EstimatorStatus at their GenMsgCycleTime of dbc/roadest.dbc (10, 100 ms)
   converged_theta_std: 0.08          # status CONVERGING while theta_std is above
 
 state:
@@ -26,8 +25,8 @@ state:
 
 vehicle: null                 # vehicle parameter YAML; default configs/vehicle.yaml
 
-estimator:                    # roadest_can/estimators/config.py
-  kind: change_ekf          # PI-EKF in spirit, theta as a state + road-change detector (docs/estimators.md); pi_ekf = the paper's
+estimator:                    # roadest_can/estimators/config.py (docs/estimators.md)
+  kind: change_ekf            # the default: theta as an EKF state + road-change detector; pi_ekf = the paper's
   noise_variance: 0.1         # R of the wheel-speed measurement, (rad/s)^2; K_I from configs/ki_table.yaml
 
 inputs:                       # roadest_can/gateway/inputs.py

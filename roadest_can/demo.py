@@ -15,6 +15,7 @@ import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import can
 
@@ -28,8 +29,10 @@ from roadest_can.gateway.daemon import GatewayDaemon
 from roadest_can.physics.params import load_vehicle_params
 from roadest_can.physics.scenario import Scenario
 from roadest_can.protocol.codec import decode_frame
+from roadest_can.protocol.dbc import frame_id
 from roadest_can.protocol.status import Status
 from roadest_can.scoring import Score, ThetaScorer
+from roadest_can.typed_config import as_mapping
 
 log = logging.getLogger(__name__)
 
@@ -52,13 +55,14 @@ def _listen(
     t0: list[float],
     recorder: CandumpWriter | None,
 ) -> None:
+    shown_ids = (frame_id("SimTruth"), frame_id("RoadEstimate"))
     while not stop.is_set():
         msg = bus.recv(timeout=0.1)
         if msg is None:
             continue
         if recorder is not None:
             recorder.write(msg)
-        if msg.arbitration_id not in (0x7F0, 0x300):
+        if msg.arbitration_id not in shown_ids:
             continue
         if not t0:
             t0.append(msg.timestamp)
@@ -145,7 +149,7 @@ def run_demo(
     document = {
         "scenario": scenario.name,
         "bus": f"{interface}:{channel}",
-        "estimator": dict(config.estimator),
+        "estimator": as_mapping(config.estimator),
         "score": dataclasses.asdict(score),
         "frames": {
             "truth": len(rec.truth),
@@ -204,7 +208,7 @@ def _plot(rec: Recording, scenario: Scenario, path: Path) -> None:
     plt.close(fig)
 
 
-def _markdown(doc: dict) -> str:
+def _markdown(doc: dict[str, Any]) -> str:
     s = doc["score"]
     lines = [
         f"# roadest-can demo: {doc['scenario']} on {doc['bus']}",
