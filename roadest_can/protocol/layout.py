@@ -9,9 +9,11 @@ A whole ``Message.decode`` or ``Message.encode`` checks and converts every signa
 through several layers of calls; the gate needs two or three signals of a 5-byte frame thousands of
 times a second.
 
-Only what is plainly expressible is compiled: little-endian (Intel) integer signals with a linear
-or identity conversion (a value table may be attached: decoding gives the number), in a
-non-multiplexed, non-container message. For anything else :func:`compile_values`,
+Only what is plainly expressible is compiled: integer signals with a linear or identity
+conversion (a value table may be attached: decoding gives the number), in a non-multiplexed,
+non-container message; for decoding, the signals asked for all little-endian (Intel) or all
+big-endian (Motorola: the payload read as one big-endian integer, a Toyota's WHEEL_SPEEDS), for
+encoding every signal little-endian. For anything else :func:`compile_values`,
 :func:`compile_decoder` and :func:`compile_encoder` return ``None`` and the caller keeps cantools.
 Each compiled function is checked against cantools on deterministic payloads (or values) as it is
 built; a disagreement raises ``RuntimeError`` (a bug here, never a silent difference).
@@ -47,9 +49,9 @@ SELF_CHECKS = 64
 _UNPACKER_COMPILED = is_compiled("roadest_can.protocol.unpack")
 
 
-def _simple(signal: Signal) -> bool:
+def _simple(signal: Signal, byte_order: str = "little_endian") -> bool:
     return (
-        signal.byte_order == "little_endian"
+        signal.byte_order == byte_order
         and not signal.is_float
         and not signal.is_multiplexer
         and not signal.multiplexer_ids
@@ -81,40 +83,60 @@ def compile_values(message: Message, names: Sequence[str]) -> Values | None:
     (generated code would run interpreted there). The payload must already have the message's
     length (the gate checks it first).
     """
-    specs = _field_specs(message, names)
+    big_endian = bool(names) and all(
+        message.get_signal_by_name(name).byte_order == "big_endian" for name in names
+    )
+    specs = _field_specs(message, names, big_endian)
     if specs is None:
         return None
-    values: Values = FieldUnpacker(specs) if _UNPACKER_COMPILED else _generated(specs)
-    _check_values(message, values, tuple(names))
-    return values
+    values: Values = (
+        FieldUnpacker(specs, big_endian) if _UNPACKER_COMPILED else _generated(specs, big_endian)
+    )
+    return values if _check_values(message, values, tuple(names)) else None
 
 
-def _field_specs(message: Message, names: Sequence[str]) -> list[FieldSpec] | None:
+def _field_specs(
+    message: Message, names: Sequence[str], big_endian: bool = False
+) -> list[FieldSpec] | None:
     """Per signal of ``names``: start bit, mask, sign bit (0: unsigned), scale, offset and
-    whether the conversion is the identity; ``None`` when one is not compiled (module doc)."""
+    whether the conversion is the identity; ``None`` when one is not compiled (module doc).
+
+    ``big_endian``: every signal is Motorola and the start bit returned is the shift of its
+    least significant bit in the payload read as a big-endian integer. cantools numbers a
+    Motorola signal's start (its most significant bit) in the sawtooth order of the DBC;
+    ``8 (start // 8) + 7 - start % 8`` is that bit counted from the first bit of the payload
+    (``cantools.database.utils.start_bit``), and the signal's last bit ``length - 1`` after it."""
     if not _compilable(message):
         return None
+    order = "big_endian" if big_endian else "little_endian"
     specs: list[FieldSpec] = []
     for name in names:
         signal = message.get_signal_by_name(name)
-        if not _simple(signal):
+        if not _simple(signal, order):
             return None
+        start = int(signal.start)
+        if big_endian:
+            msb = 8 * (start // 8) + 7 - start % 8
+            start = 8 * message.length - msb - signal.length
+            if start < 0:  # a signal running past the end of the payload: cantools' business
+                return None
         # the numeric conversion (a value table only adds names, not used with decode_choices=False)
         conv = BaseConversion.factory(
             scale=signal.conversion.scale, offset=signal.conversion.offset, is_float=False
         )
         identity = type(conv) is IdentityConversion
         specs.append((
-            int(signal.start), (1 << signal.length) - 1,
+            start, (1 << signal.length) - 1,
             1 << (signal.length - 1) if signal.is_signed else 0,
             None if identity else conv.scale, None if identity else conv.offset, identity,
         ))  # fmt: skip
     return specs
 
 
-def _generated(specs: list[FieldSpec]) -> Values:
+def _generated(specs: list[FieldSpec], big_endian: bool = False) -> Values:
     """``specs`` as straight-line Python (the interpreted path)."""
-    lines = ["def values(payload):", "    bits = from_bytes(payload, 'little')"]
+    order = "big" if big_endian else "little"
+    lines = ["def values(payload):", f"    bits = from_bytes(payload, {order!r})"]
     namespace: dict[str, object] = {"from_bytes": int.from_bytes}
     results = []
     for k, (start, mask, sign_bit, scale, offset, identity) in enumerate(specs):
@@ -176,12 +198,17 @@ def compile_encoder(message: Message) -> Encoder | None:
     return encode if _check_encoder(message, encode) else None
 
 
-def _check_values(message: Message, values: Values, names: tuple[str, ...]) -> None:
+def _check_values(message: Message, values: Values, names: tuple[str, ...]) -> bool:
+    """True when ``values`` equals cantools on the checks; False when cantools itself cannot
+    decode a payload of the message's length (a layout this module does not take over)."""
     rng = random.Random(message.frame_id)
     payloads = [bytes(message.length), b"\xff" * message.length]
     payloads += [rng.randbytes(message.length) for _ in range(SELF_CHECKS)]
     for payload in payloads:
-        reference = message.decode(payload, decode_choices=False)
+        try:
+            reference = message.decode(payload, decode_choices=False)
+        except Exception:  # noqa: BLE001 - cantools raises several types; it stays in charge
+            return False
         assert isinstance(reference, dict)
         for name, ours in zip(names, values(payload), strict=True):
             if ours != reference[name] or type(ours) is not type(reference[name]):
@@ -189,6 +216,7 @@ def _check_values(message: Message, values: Values, names: tuple[str, ...]) -> N
                     f"compiled decoder of {message.name}.{name} disagrees with cantools on "
                     f"{payload.hex()}: {ours!r} != {reference[name]!r}"
                 )
+    return True
 
 
 def _check_encoder(message: Message, encode: Encoder) -> bool:

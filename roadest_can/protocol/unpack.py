@@ -9,21 +9,25 @@ code: both give cantools' values to the last bit.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Literal
 
 #: one signal: (start bit, mask, sign bit or 0 when unsigned, scale, offset, identity conversion)
 FieldSpec = tuple[int, int, int, Any, Any, bool]
 
 
 class FieldUnpacker:
-    """``payload -> (value, ...)``: little-endian integer signals, shifted, masked, sign-extended
-    and scaled (``raw * scale + offset``, with cantools' own scale and offset objects)."""
+    """``payload -> (value, ...)``: integer signals of one byte order, shifted, masked,
+    sign-extended and scaled (``raw * scale + offset``, with cantools' own scale and offset
+    objects). The start bits count from the least significant bit of the payload read as one
+    integer in that byte order (``big_endian``: Motorola signals, whose start bits
+    :mod:`~roadest_can.protocol.layout` converts)."""
 
-    def __init__(self, fields: list[FieldSpec]) -> None:
+    def __init__(self, fields: list[FieldSpec], big_endian: bool = False) -> None:
         self._fields = fields
+        self._order: Literal["little", "big"] = "big" if big_endian else "little"
 
     def __call__(self, payload: bytes | bytearray) -> tuple[Any, ...]:
-        bits = int.from_bytes(payload, "little")
+        bits = int.from_bytes(payload, self._order)
         values: list[Any] = []
         for start, mask, sign_bit, scale, offset, identity in self._fields:
             raw = (bits >> start) & mask

@@ -1,0 +1,73 @@
+"""The compiled signal layouts (roadest_can.protocol.layout) give cantools' values to the last bit,
+for little-endian and big-endian (Motorola) messages, in the generated and the unpacker form."""
+
+from __future__ import annotations
+
+import random
+
+import cantools
+import pytest
+
+from roadest_can.protocol import layout
+from roadest_can.protocol.unpack import FieldUnpacker
+from roadest_can.resources import data_root
+
+TOYOTA = data_root() / "dbc" / "vehicles" / "toyota_nodsu_pt_generated.dbc"
+ROADEST = data_root() / "dbc" / "roadest.dbc"
+
+
+@pytest.fixture(scope="module")
+def toyota() -> cantools.database.can.Database:
+    return cantools.database.load_file(str(TOYOTA), strict=False)
+
+
+def _both_forms(message, names):
+    """The generated straight-line code and the unpacker loop for ``names`` (one byte order)."""
+    big = message.get_signal_by_name(names[0]).byte_order == "big_endian"
+    specs = layout._field_specs(message, names, big)
+    assert specs is not None, (message.name, names)
+    return layout._generated(specs, big), FieldUnpacker(specs, big)
+
+
+@pytest.mark.parametrize("name", ["WHEEL_SPEEDS", "KINEMATICS", "BRAKE_MODULE", "SPEED", "ENG2F41"])
+def test_big_endian_inputs_of_the_rav4_map_decode_as_cantools(toyota, name) -> None:
+    message = toyota.get_message_by_name(name)
+    names = [s.name for s in message.signals]
+    assert all(s.byte_order == "big_endian" for s in message.signals)
+    assert layout.compile_values(message, names) is not None
+    rng = random.Random(16)
+    payloads = [rng.randbytes(message.length) for _ in range(500)]
+    payloads += [bytes(message.length), b"\xff" * message.length]
+    for values in _both_forms(message, names):
+        for payload in payloads:
+            reference = message.decode(payload, decode_choices=False)
+            got = values(payload)
+            for signal, ours in zip(names, got, strict=True):
+                assert ours == reference[signal] and type(ours) is type(reference[signal]), (
+                    name, signal, payload.hex())  # fmt: skip
+
+
+def test_a_wheel_speed_is_where_the_dbc_puts_it(toyota) -> None:
+    """WHEEL_SPEED_FR: 6|15@0+ (0.01,-67.67): the 15 bits after the fault bit of byte 0."""
+    message = toyota.get_message_by_name("WHEEL_SPEEDS")
+    values = layout.compile_values(message, ["WHEEL_SPEED_FR", "WHEEL_SPEED_FR_FAULT"])
+    assert values is not None
+    raw = 6767 + 5000  # 50.00 km/h
+    payload = bytes([raw >> 8 | 0x80, raw & 0xFF]) + bytes(6)
+    speed, fault = values(payload)
+    assert speed == pytest.approx(50.0) and fault == 1
+
+
+def test_mixed_byte_orders_stay_with_cantools(toyota) -> None:
+    """A request mixing Intel and Motorola signals is not compiled (cantools decodes it)."""
+    message = toyota.get_message_by_name("AIR_CONDITIONER")
+    orders = {s.byte_order for s in message.signals}
+    assert orders == {"big_endian", "little_endian"}
+    assert layout.compile_values(message, [s.name for s in message.signals]) is None
+
+
+def test_little_endian_roadest_messages_still_compile() -> None:
+    db = cantools.database.load_file(str(ROADEST))
+    for message in db.messages:
+        names = [s.name for s in message.signals]
+        assert layout.compile_values(message, names) is not None, message.name
