@@ -39,6 +39,11 @@ class Wheel(enum.Enum):
     RL = "rl"
     RR = "rr"
 
+    # The estimator keys its per-wheel state by Wheel, tens of dict look-ups per frame; Enum's
+    # own __hash__ is Python code (hash of the name). Members are singletons compared by
+    # identity, so the identity hash, a C slot, is the same contract at a fraction of the cost.
+    __hash__ = object.__hash__
+
     @property
     def axle(self) -> Axle:
         return Axle.FRONT if self in (Wheel.FL, Wheel.FR) else Axle.REAR
