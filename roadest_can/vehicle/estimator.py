@@ -280,8 +280,17 @@ class VehicleEstimator:
 
     # ------------------------------------------------------------------ read-outs
     def _memo(self, key: str, compute: Callable[[], Any]) -> Any:
-        """Read-outs are computed once per step (the status of every output tick asks)."""
+        """Read-outs are computed once per posterior (the status of every output tick asks).
+
+        They depend on the grid's weights only, and the weights are replaced by a new array
+        whenever they change, never changed in place: the memo is kept while the weights are
+        the same object (the memo holds a reference to them, so a new array cannot reuse the
+        address), a few grid updates a second instead of every wheel-speed frame."""
         memo = self._memo_values
+        weights = self._grid.weights
+        if memo.get("weights") is not weights:
+            memo.clear()
+            memo["weights"] = weights
         if key not in memo:
             memo[key] = compute()
         return memo[key]
