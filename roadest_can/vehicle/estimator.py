@@ -417,7 +417,6 @@ class VehicleEstimator:
         cfg = self.config
         profile = self.profile
         self.rejected_wheels = []
-        self._memo_values = {}
         accel = inputs.accel_m_s2
         if accel is not None and not math.isfinite(accel):
             accel = None
