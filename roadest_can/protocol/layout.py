@@ -36,7 +36,15 @@ from cantools.database.conversion import (
 )
 
 from roadest_can.buildinfo import is_compiled
-from roadest_can.protocol.unpack import FieldSpec, FieldUnpacker
+from roadest_can.protocol.unpack import (
+    IDENTITY,
+    LINEAR,
+    LINEAR_INTEGER,
+    FieldPacker,
+    FieldSpec,
+    FieldUnpacker,
+    PackSpec,
+)
 
 Decoder = Callable[[bytes | bytearray], dict[str, float]]
 Values = Callable[[bytes | bytearray], tuple[Any, ...]]
@@ -183,6 +191,9 @@ def compile_encoder(message: Message) -> Encoder | None:
     """
     if not _compilable(message) or not all(_simple(s) for s in message.signals):
         return None
+    if _UNPACKER_COMPILED:  # the same operations in a compiled loop
+        packer = FieldPacker([_pack_spec(s) for s in message.signals], message.length)
+        return packer if _check_encoder(message, packer) else None
     specs = tuple(
         (s.name, s.start, (1 << s.length) - 1, s.conversion.numeric_scaled_to_raw)
         for s in message.signals
@@ -196,6 +207,19 @@ def compile_encoder(message: Message) -> Encoder | None:
         return bits.to_bytes(length, "little")
 
     return encode if _check_encoder(message, encode) else None
+
+
+def _pack_spec(signal: Signal) -> PackSpec:
+    """The signal's numeric conversion as :class:`FieldPacker` applies it (a value table only
+    adds names: the number goes through the conversion it wraps, as in cantools)."""
+    conv = BaseConversion.factory(
+        scale=signal.conversion.scale, offset=signal.conversion.offset, is_float=False
+    )
+    kind = {IdentityConversion: IDENTITY, LinearIntegerConversion: LINEAR_INTEGER}.get(
+        type(conv), LINEAR
+    )
+    mask = (1 << signal.length) - 1
+    return (signal.name, int(signal.start), mask, kind, conv.scale, conv.offset)
 
 
 def _check_values(message: Message, values: Values, names: tuple[str, ...]) -> bool:

@@ -3,13 +3,15 @@ for little-endian and big-endian (Motorola) messages, in the generated and the u
 
 from __future__ import annotations
 
+import copy
+import pickle
 import random
 
 import cantools
 import pytest
 
 from roadest_can.protocol import layout
-from roadest_can.protocol.unpack import FieldUnpacker
+from roadest_can.protocol.unpack import FieldPacker, FieldUnpacker
 from roadest_can.resources import data_root
 
 TOYOTA = data_root() / "dbc" / "vehicles" / "toyota_nodsu_pt_generated.dbc"
@@ -71,3 +73,38 @@ def test_little_endian_roadest_messages_still_compile() -> None:
     for message in db.messages:
         names = [s.name for s in message.signals]
         assert layout.compile_values(message, names) is not None, message.name
+
+
+def test_the_compiled_encoder_form_packs_as_cantools() -> None:
+    """FieldPacker (the mypyc build's encoder) against cantools on random in-range values."""
+    db = cantools.database.load_file(str(ROADEST))
+    rng = random.Random(7)
+    for message in db.messages:
+        packer = FieldPacker([layout._pack_spec(s) for s in message.signals], message.length)
+        for k in range(300):
+            values: dict[str, float] = {}
+            for s in message.signals:
+                value = (
+                    s.minimum
+                    if k == 0
+                    else s.maximum
+                    if k == 1
+                    else rng.uniform(s.minimum, s.maximum)
+                )
+                values[s.name] = round(value) if isinstance(s.conversion.scale, int) else value
+            reference = message.encode(values, scaling=True, padding=False, strict=True)
+            assert packer(values) == reference, (message.name, values)
+
+
+def test_compiled_layouts_copy_and_pickle() -> None:
+    """The encoder is deep-copied by tests and pickled with a gateway's objects."""
+    db = cantools.database.load_file(str(ROADEST))
+    message = db.get_message_by_name("RoadEstimate")
+    packer = FieldPacker([layout._pack_spec(s) for s in message.signals], message.length)
+    names = [s.name for s in message.signals]
+    unpacker = FieldUnpacker(layout._field_specs(message, names), False)
+    payload = bytes(range(8))
+    values = dict(zip(names, unpacker(payload), strict=True))
+    for copy_of in (copy.deepcopy, lambda x: pickle.loads(pickle.dumps(x))):
+        assert copy_of(unpacker)(payload) == unpacker(payload)
+        assert copy_of(packer)(values) == packer(values)
