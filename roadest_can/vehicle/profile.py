@@ -92,6 +92,9 @@ class TyreParams:
         return self.sigma0 * self.L / self.kappa
 
 
+_FRONT_WHEELS = frozenset((Wheel.FL, Wheel.FR))
+
+
 @dataclass(frozen=True)
 class WheelRadii:
     """Rolling radius per wheel, m."""
@@ -145,6 +148,10 @@ class VehicleProfile:
             raise ConfigError("profile", "theta_range", "must be [lo, hi] with 0 < lo < hi")
         if self.normal_load_n is not None and not self.normal_load_n > 0:
             raise ConfigError("profile", "normal_load_n", "must be > 0 or null")
+        # the static loads, asked for per wheel and frame by the estimator: computed once
+        # (not a field: no part of equality, repr or replace, which recomputes them)
+        loads = {w: self._static_normal_load_n(w) for w in Wheel}
+        object.__setattr__(self, "_static_loads", loads)
 
     def wheel_radius(self, wheel: Wheel) -> float:
         """Rolling radius of ``wheel``, m."""
@@ -159,6 +166,9 @@ class VehicleProfile:
 
     def static_normal_load_n(self, wheel: Wheel) -> float:
         """Normal load on ``wheel`` at rest on level ground, N."""
+        return self._static_loads[wheel]  # type: ignore[attr-defined, no-any-return]
+
+    def _static_normal_load_n(self, wheel: Wheel) -> float:
         if self.normal_load_n is not None:
             return self.normal_load_n
         return self.quarter_mass_kg(wheel) * GRAVITY_M_S2
@@ -167,8 +177,8 @@ class VehicleProfile:
         """Normal load with the longitudinal load transfer of ``accel_m_s2`` (positive speeds
         up: load moves to the rear), N: ``m a h / l`` shared by the two wheels of an axle."""
         transfer_n = self.mass_kg * accel_m_s2 * self.cg_height_m / self.wheelbase_m / 2.0
-        static = self.static_normal_load_n(wheel)
-        return static - transfer_n if wheel.axle is Axle.FRONT else static + transfer_n
+        static: float = self._static_loads[wheel]  # type: ignore[attr-defined]
+        return static - transfer_n if wheel in _FRONT_WHEELS else static + transfer_n
 
     def driven_wheels(self) -> tuple[Wheel, ...]:
         return tuple(w for w in Wheel if self.driven_axle.drives(w))
