@@ -106,6 +106,9 @@ class VehicleCore:
         self.status_seconds: dict[Status, float] = dict.fromkeys(Status, 0.0)
         self._last_tick_s: float | None = None
         self._warn = RateLimitedLog(log, 5.0)
+        driven = estimator.driven_wheels
+        #: m, the radius that turns the driven axle's slip into omega (RoadEstimate)
+        self._r_driven_m = profile.wheel_radius(driven[0] if driven else Wheel.FL)
 
     # -- counters (the GatewayCore contract) ------------------------------------------------------
     def stats(self) -> CoreStats:
@@ -324,8 +327,7 @@ class VehicleCore:
         driven = list(est.driven_wheels)
         slip = sum(est.wheels[w].slip for w in driven) / len(driven) if driven else 0.0
         v = est.v_m_s
-        r_driven = profile.wheel_radius(driven[0]) if driven else profile.wheel_radius(Wheel.FL)
-        omega = v * (1.0 + slip) / r_driven
+        omega = v * (1.0 + slip) / self._r_driven_m
         force = est.force_n
         values = (theta, v, force, slip, omega)
         if not all(math.isfinite(q) for q in values):
