@@ -31,6 +31,7 @@ COMPILED_MODULES: tuple[str, ...] = (
     "roadest_can.estimators.pi_ekf",
     "roadest_can.estimators.change_ekf",
     "roadest_can.estimators.passivity",
+    "roadest_can.vehicle.estimator",
     "roadest_can.protocol.checksum",
     "roadest_can.protocol.ratelimit",
     "roadest_can.protocol.counter",
