@@ -96,6 +96,42 @@ def test_compiled_replay_equals_the_interpreted_sources(
     assert len(outputs["compiled"][1].splitlines()) > 300
 
 
+@pytest.fixture(scope="module")
+def car_log(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The four-wheel virtual ECU's car_hil run (RAV4 layout, 100 Hz inputs, a brake)."""
+    path = tmp_path_factory.mktemp("compiled") / "car.log"
+    subprocess.run(
+        [sys.executable, "-m", "roadest_can", "ecu", "--scenario", "car_hil", "--log", str(path)],
+        cwd=REPO, check=True, timeout=300,
+    )  # fmt: skip
+    return path
+
+
+def test_compiled_vehicle_replay_equals_the_interpreted_sources(
+    car_log: Path, tmp_path: Path
+) -> None:
+    """The vehicle path (gate, core, estimator) compiled gives the interpreted bytes."""
+    reference = buildinfo.interpreted_copy(tmp_path / "pure")
+    outputs = {}
+    for label, env_path in (("compiled", None), ("interpreted", reference)):
+        out, csv = tmp_path / f"{label}.log", tmp_path / f"{label}.csv"
+        env = dict(os.environ, ROADEST_CAN_DATA=str(data_root()))
+        if env_path is not None:
+            env["PYTHONPATH"] = str(env_path)
+        subprocess.run(
+            [sys.executable, "-m", "roadest_can", "replay", str(car_log), "--out", str(out),
+             "--csv", str(csv), "--signal-map",
+             str(REPO / "configs" / "signal_maps" / "toyota_rav4_2019.yaml"),
+             "--vehicle", "compact_suv", "--quiet"],
+            cwd=env_path or REPO, env=env, check=True, timeout=300,
+        )  # fmt: skip
+        outputs[label] = (out.read_bytes(), csv.read_bytes())
+    assert outputs["compiled"] == outputs["interpreted"]
+    rows = outputs["compiled"][1].decode().splitlines()
+    assert len(rows) > 1000 and "road_class" in rows[0]  # the vehicle core's CSV
+    assert any(",OK," in row for row in rows)  # the estimator got somewhere
+
+
 def test_compiled_dataclasses_cross_process_boundaries(paper_log: Path, tmp_path: Path) -> None:
     """Frozen dataclasses of compiled modules pickle through their constructor (pickling.py)."""
     config = load_gateway_config(_config(tmp_path, "change_ekf"))
