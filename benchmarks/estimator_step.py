@@ -90,10 +90,10 @@ def agreement(samples: Sequence[tuple[float, float, float]]) -> dict[str, float]
     return result
 
 
-def vehicle_step(quick: bool) -> dict[str, Any]:
-    """The vehicle estimator's step (one 80 Hz wheel-speed frame with acceleration and brake)
-    on a simulated drive of compact_suv (``roadest_can.experiments.car_drive``: accelerations,
-    cruise, brakings on a dry road)."""
+def vehicle_runner(quick: bool) -> tuple[Callable[[], None], int]:
+    """A run of the vehicle estimator's step (one 80 Hz wheel-speed frame with acceleration and
+    brake) over a simulated drive of compact_suv (``roadest_can.experiments.car_drive``:
+    accelerations, cruise, brakings on a dry road), and its number of steps."""
     from roadest_can.experiments.car_drive import drive
     from roadest_can.vehicle.estimator import VehicleEstimator, VehicleInputs
     from roadest_can.vehicle.profile import load_vehicle_profile
@@ -125,9 +125,14 @@ def vehicle_step(quick: bool) -> dict[str, Any]:
         for t, wheels, inputs in frames:
             est.step(t, wheels, inputs)
 
+    return run_vehicle, len(frames)
+
+
+def vehicle_step(quick: bool) -> dict[str, Any]:
+    """The vehicle estimator's step on :func:`vehicle_runner`'s drive."""
+    run_vehicle, steps = vehicle_runner(quick)
     best = side_by_side({"vehicle_ekf": run_vehicle}, 2 if quick else 3)
-    return {"steps": len(frames), "step_us": 1e6 * best["vehicle_ekf"] / len(frames),
-            "rate_hz": 80.0}  # fmt: skip
+    return {"steps": steps, "step_us": 1e6 * best["vehicle_ekf"] / steps, "rate_hz": 80.0}
 
 
 def run(quick: bool) -> dict[str, Any]:

@@ -5,7 +5,9 @@
 
 Sections (``--section``, default all): ``estimator`` (figure 1), ``codec`` (2), ``replay`` (3),
 ``live`` (4, in a child process of its own so its CPU, memory and GIL figures are its alone),
-``fleet`` (5, the fleet on Dask; needs the [fleet] extra). A run of some sections into an existing
+``fleet`` (5, the fleet on Dask; needs the [fleet] extra), ``vehicle`` (6, the vehicle mode: its
+estimator's step beside the PI-EKF's, replay of a car log, live CPU at a car's 100 Hz inputs; in a
+child process too). A run of some sections into an existing
 ``--out`` file replaces only their entries (each with the machine facts of its own run).
 Every figure is measured side by side with its baseline in the same run and reported with the
 ratio; fast paths are checked against the reference paths in the same run. docs/performance.md
@@ -25,7 +27,14 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from benchmarks import codec, estimator_step, fleet_bench, live_bench, replay_bench  # noqa: E402
+from benchmarks import (  # noqa: E402
+    codec,
+    estimator_step,
+    fleet_bench,
+    live_bench,
+    replay_bench,
+    vehicle_bench,
+)
 from benchmarks.common import ROOT, machine_info  # noqa: E402
 
 SECTIONS = {
@@ -34,11 +43,14 @@ SECTIONS = {
     "replay": replay_bench.run,
     "live": live_bench.run,
     "fleet": fleet_bench.run,
+    "vehicle": vehicle_bench.run,
 }
+#: sections run in a child process of their own (their CPU, memory and GIL figures are theirs)
+CHILD_SECTIONS = ("live", "vehicle")
 
 
-def run_live_in_child(quick: bool) -> dict[str, Any]:
-    cmd = [sys.executable, str(Path(__file__).resolve()), "--section", "live", "--child"]
+def run_in_child(section: str, quick: bool) -> dict[str, Any]:
+    cmd = [sys.executable, str(Path(__file__).resolve()), "--section", section, "--child"]
     if quick:
         cmd.append("--quick")
     # as the systemd unit and the image run the daemon: one BLAS thread (its worker threads
@@ -46,7 +58,7 @@ def run_live_in_child(quick: bool) -> dict[str, Any]:
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
     done = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, check=False)
     if done.returncode != 0:
-        raise RuntimeError(f"live benchmark failed:\n{done.stderr}")
+        raise RuntimeError(f"{section} benchmark failed:\n{done.stderr}")
     result: dict[str, Any] = json.loads(done.stdout)
     return result
 
@@ -56,8 +68,8 @@ def run(sections: list[str], quick: bool) -> dict[str, Any]:
     for name in sections:
         started = time.perf_counter()
         print(f"[bench] {name} ...", file=sys.stderr, flush=True)
-        if name == "live":
-            figures = run_live_in_child(quick)
+        if name in CHILD_SECTIONS:
+            figures = run_in_child(name, quick)
         else:
             figures = SECTIONS[name](quick)
         figures["section_wall_s"] = time.perf_counter() - started
