@@ -31,7 +31,7 @@ def test_quick_benchmark_runs_and_checks_agree(tmp_path: Path) -> None:
     out = tmp_path / "quick.json"
     subprocess.run(
         [sys.executable, str(ROOT / "benchmarks" / "run.py"), "--quick", "--out", str(out)],
-        cwd=ROOT, check=True, timeout=300,
+        cwd=ROOT, check=True, timeout=420,
     )  # fmt: skip
     results = json.loads(out.read_text())
     sections = results["sections"]
@@ -62,6 +62,13 @@ def test_quick_benchmark_runs_and_checks_agree(tmp_path: Path) -> None:
     assert 0.0 < idle["cpu_share_of_one_core"] < 1.0 and idle["lateness_p99_us"] > 0.0
     work = sections["live"]["core_work_per_tick"]
     assert work["ticks"] > 10_000 and work["cpu_us_per_tick"] > 0.0
+    car = sections["vehicle"]
+    assert car["step"]["vehicle_ekf_step_us"] > 0 and car["step"]["pi_ekf_step_us"] > 0
+    assert car["replay"]["outputs_identical_compiled_vs_interpreted"]
+    assert car["replay"]["input_frames_accepted"] > 0 and car["replay"]["frames_out"] > 0
+    for run in (*car["live"]["loop_100hz_runs"], car["live"]["loop_1khz"]):
+        assert run["inputs_accepted"] == run["inputs_sent"] > 0 and run["rejected"] == 0
+        assert run["road_estimates_received"] > 0
 
 
 def test_pi_ekf_equals_filterpy_and_numpy_runs_of_its_equations() -> None:
