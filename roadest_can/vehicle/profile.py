@@ -166,7 +166,7 @@ class VehicleProfile:
 
     def static_normal_load_n(self, wheel: Wheel) -> float:
         """Normal load on ``wheel`` at rest on level ground, N."""
-        return self._static_loads[wheel]  # type: ignore[attr-defined, no-any-return]
+        return self._static_loads[wheel]  # type: ignore[attr-defined]
 
     def _static_normal_load_n(self, wheel: Wheel) -> float:
         if self.normal_load_n is not None:
