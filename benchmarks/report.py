@@ -74,11 +74,6 @@ ROWS: dict[str, list[Row]] = {
         _step("change_ekf"),
         _step("passivity"),
         _step("augmented_ekf"),
-        Row(
-            "vehicle estimator step",
-            lambda s: _us(s["estimators"]["vehicle"]["step_us"]),
-            lambda s: f"PI-EKF {_us(s['estimators']['pi_ekf']['step_us'])}",
-        ),
     ],
     "codec": [
         Row(
@@ -191,6 +186,41 @@ ROWS: dict[str, list[Row]] = {
         ),
         Row("native vcan", lambda s: str(s["native_vcan"])),
     ],
+    "vehicle": [
+        Row(
+            "vehicle estimator step (four wheels)",
+            lambda s: _us(s["step"]["vehicle_ekf_step_us"]),
+            lambda s: (
+                f"PI-EKF {_us(s['step']['pi_ekf_step_us'])} in the same run; "
+                f"{_pct(s['step']['vehicle_ekf_share_of_a_core_at_80hz'])} of a core at 80 Hz"
+            ),
+        ),
+        Row(
+            "replay of a car log (RAV4 layout, foreign traffic), CPU",
+            lambda s: (
+                f"{s['replay']['x_real_time_cpu']:.0f}x real time "
+                f"({s['replay']['log_s']:.0f} s of {s['replay']['scenario']}, "
+                f"{s['replay']['frames_per_s_of_log']:.0f} frames/s of log)"
+            ),
+            lambda s: (
+                f"the whole command {s['replay']['command_x_real_time']:.0f}x; "
+                f"compiled {s['replay']['compiled_speedup']:.2f}x its interpreted sources"
+            ),
+            "≥ 500x real time",
+            lambda s: s["replay"]["target_met"],
+        ),
+        Row(
+            "live, vehicle mode, 100 Hz inputs, 100 Hz loop: CPU share of one core (median run)",
+            lambda s: (
+                f"{_pct(s['live']['cpu_share_loop_100hz_median'])} (runs "
+                + ", ".join(_pct(x) for x in s["live"]["cpu_share_loop_100hz_each"])
+                + ")"
+            ),
+            lambda s: f"1 kHz loop {_pct(s['live']['loop_1khz']['cpu_share_of_one_core'])}",
+            "≤ 2 %",
+            lambda s: s["live"]["target_met"],
+        ),
+    ],
     "fleet": [
         Row(
             "fleet on Dask: 2 workers against 1",
@@ -246,6 +276,20 @@ def _rows(results: dict[str, Any]) -> Iterator[str]:
             )
 
 
+def _section_runs(results: dict[str, Any]) -> Iterator[str]:
+    """The sections measured in a run of their own (``--section``), with that run's load."""
+    for name, section in results.get("sections", {}).items():
+        machine = section.get("machine") if isinstance(section, dict) else None
+        if machine:
+            load = machine.get("load_average_1_5_15") or [float("nan")]
+            yield (
+                f"Section `{name}` was measured in a run of its own "
+                f"(`benchmarks/run.py --section {name}`) on {machine.get('cpu_model', '?')}, "
+                f"load average {load[0]:.1f} at its start."
+            )
+            yield ""
+
+
 def render(results: dict[str, Any], source: str = "benchmarks/results.json") -> str:
     machine = results.get("machine", {})
     versions = ", ".join(f"{k} {v}" for k, v in machine.get("versions", {}).items())
@@ -265,6 +309,7 @@ def render(results: dict[str, Any], source: str = "benchmarks/results.json") -> 
         "|---|---|---|---|---|",
         *_rows(results),
         "",
+        *_section_runs(results),
     ]
     return "\n".join(lines)
 
