@@ -166,7 +166,8 @@ class VehicleProfile:
 
     def static_normal_load_n(self, wheel: Wheel) -> float:
         """Normal load on ``wheel`` at rest on level ground, N."""
-        return self._static_loads[wheel]  # type: ignore[attr-defined]
+        load: float = self._static_loads[wheel]  # type: ignore[attr-defined]
+        return load
 
     def _static_normal_load_n(self, wheel: Wheel) -> float:
         if self.normal_load_n is not None:
