@@ -2,12 +2,11 @@
 
     .venv/bin/python scripts/calibration_sweep.py [--one-wheel] [--vehicle]
 
-One wheel: the paper_traction scenario (1 kHz, R 0.1, theta 1 -> 1.25 -> 1.67) on the true
-plant, read by the gateway's default estimator (change_ekf) whose torque input is off by
--5..+5 % or whose wheel inertia J or normal load Fn is off by -10 / +10 %. Printed: theta ISE
-(holding theta = 1 scores the 'hold' line), the share of the run the gateway would call OK
-(observable and theta_std <= 0.08), and the share of that OK time with the road class wrong
-by more than one step (classes of roadest_can.vehicle.road_class with the paper's mu_s).
+One wheel (roadest_can/experiments/calibration.py): the traction_steps (1.2 N m, theta
+1 -> 1.6 -> 1.2) and paper (braking) scenarios, the virtual ECU's frames through the gateway core
+of configs/gateway.yaml, with the torque signal off by -5..+5 % or the estimator's wheel inertia J
+or normal load Fn off by -10 / +10 %, and the correct-data runs; writes
+docs/results/calibration_sweep.{json,md}.
 
 Vehicle: the compact_suv drive of tests/vehicle (accelerations, cruise, brakings; 28 s,
 roadest_can.experiments.car_drive) on dry, wet, snow and ice, read by the vehicle estimator
@@ -22,14 +21,8 @@ import argparse
 import dataclasses
 import sys
 
-import numpy as np
-
-from roadest_can.estimators.config import EstimatorConfig, make_estimator
 from roadest_can.gateway.config import OutputConfig
 from roadest_can.gateway.vehicle_core import VehicleCore
-from roadest_can.physics.params import load_vehicle_params
-from roadest_can.physics.scenario import load_scenario
-from roadest_can.physics.simulator import simulate
 from roadest_can.protocol.signal_map import VehicleSignalMap, load_any_signal_map
 from roadest_can.protocol.status import Status
 from roadest_can.protocol.vehicle_gate import VehicleGate
@@ -42,39 +35,12 @@ ORDER = list(RoadClass)
 
 
 def one_wheel() -> None:
-    truth_params = load_vehicle_params()
-    sim = simulate(load_scenario("paper_traction"))
-    cfg = EstimatorConfig.from_mapping({"kind": "change_ekf", "noise_variance": 0.1})
-    cases = [("true inputs", 1.0, {})]
-    cases += [(f"torque {e:+.0%}", 1.0 + e, {}) for e in (-0.05, -0.02, 0.02, 0.05)]
-    cases += [(f"J {e:+.0%}", 1.0, {"J": truth_params.J * (1 + e)}) for e in (-0.1, 0.1)]
-    cases += [(f"Fn {e:+.0%}", 1.0, {"Fn": truth_params.Fn * (1 + e)}) for e in (-0.1, 0.1)]
-    dt = 1.0 / sim.scenario.rate_hz
-    hold = float(np.sum((sim.theta - 1.0) ** 2) * dt)
-    print(f"one wheel, paper_traction: holding theta = 1 scores ISE {hold:.3f}")
-    print("case           ISE     OK share  wrong>1 class while OK  any wrong while OK")
-    for name, torque_scale, change in cases:
-        params = dataclasses.replace(truth_params, **change)
-        est = make_estimator(cfg, params)
-        times, torques, omegas = sim.t_s.tolist(), sim.u.tolist(), sim.y.tolist()
-        est.reset(times[0], omegas[0])
-        err2 = ok = wrong = wrong_any = 0.0
-        for k in range(1, len(times)):
-            est.predict(times[k], torques[k - 1] * torque_scale)
-            est.update(times[k], omegas[k])
-            theta, truth = est.theta, float(sim.theta[k])
-            err2 += (theta - truth) ** 2 * dt
-            if est.observable and est.theta_std <= OutputConfig().converged_theta_std:
-                ok += dt
-                got = classify_theta(max(theta, 1e-6), truth_params.mu_s)
-                want = classify_theta(truth, truth_params.mu_s)
-                wrong += dt if abs(ORDER.index(got) - ORDER.index(want)) > 1 else 0.0
-                wrong_any += dt if got is not want else 0.0
-        duration = times[-1] - times[0]
-        share = wrong / ok if ok else 0.0
-        share_any = wrong_any / ok if ok else 0.0
-        print(f"{name:14s} {err2:7.3f}  {ok / duration:6.1%}   {share:6.1%}"
-              f"                  {share_any:6.1%}")  # fmt: skip
+    """The one-wheel sweep (roadest_can/experiments/calibration.py), written to docs/results."""
+    from roadest_can.experiments.calibration import run_sweep, write_results
+
+    result = run_sweep()
+    for path in write_results(result, data_root() / "docs" / "results"):
+        print(f"wrote {path}")
 
 
 def vehicle() -> None:

@@ -14,7 +14,11 @@ wheelbase_m: 1.0           # m, not used by the one-wheel model
 drag_area_m2: 0.0
 rolling_resistance: 0.0
 driven_axle: all
-theta_range: [0.3, 4.0]    # the one-wheel estimators' theta_bounds (roadest_can/estimators/config.py)
+# mu_max = mu_s / theta: 0.75 is a peak friction of 1.2, the grippiest dry asphalt (Rajamani,
+# roadest_can/vehicle/road_class.py); 4.0 (0.225, ice) is the estimators' upper theta_bounds. The
+# gateway clamps the one-wheel estimators to this range too (intersected with theta_bounds) and
+# never says OK while theta rests on a bound (docs/estimators.md, "Honest status").
+theta_range: [0.75, 4.0]
 tyre:
   sigma0: 40.0
   sigma1: 4.9487

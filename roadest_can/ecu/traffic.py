@@ -35,6 +35,9 @@ class TrafficConfig:
     truth_rate_hz: float = 100.0  #: SimTruth rate (GenMsgCycleTime 10 ms)
     start_time_s: float = 0.0  #: timestamp of t = 0 (logs); real time adds the wall clock
     channel: str = "vcan0"
+    #: the WheelTorque signal reads this times the plant's torque (a miscalibrated sensor;
+    #: ``scripts/calibration_sweep.py``), 1: exact
+    torque_scale: float = 1.0
 
 
 class _Stream:
@@ -87,7 +90,7 @@ def generate(
         u = scenario.torque_at(t)
         theta = scenario.theta_at(t)
         if torque.due(t, tol):
-            msg = encoder.wheel_torque(stamp, u)
+            msg = encoder.wheel_torque(stamp, u * traffic.torque_scale)
             data = injector.apply(WHEEL_TORQUE_ID, msg.data)
             if data is not None:
                 yield _frame(stamp, WHEEL_TORQUE_ID, data, chan)

@@ -58,6 +58,7 @@ from roadest_can.estimators.discretise import (
     propagate_augmented,
     sym4_to_rows,
 )
+from roadest_can.estimators.innovation import InnovationGate, UpdateDiagnostics
 from roadest_can.physics.params import VehicleParams
 
 logger = logging.getLogger(__name__)
@@ -94,9 +95,13 @@ class ChangeEkf:
         observability_tau_s: float = 0.2,
         max_substep_s: float = 1e-3,
         reset_hold_s: float = 0.3,
+        gate_nis: float = math.inf,
+        gate_max_s: float = 0.05,
     ) -> None:
         self.params = params
         self.noise_variance = noise_variance  #: configured R, (rad/s)^2 (initial value)
+        #: chi-square gate of the wheel-speed innovation (:mod:`~roadest_can.estimators.innovation`)
+        self.gate = InnovationGate(gate_nis, gate_max_s)
         self.q_c = q_c  #: continuous process noise density (v, omega, z)
         self.q_theta = q_theta  #: 1/s, random-walk density of theta between changes
         self.p0 = p0  #: initial variances (v, omega, z)
@@ -141,6 +146,12 @@ class ChangeEkf:
         self._cusum_pos = 0.0
         self._cusum_neg = 0.0
         self._p_theta_cap = self.p_theta_max
+        self._x_prior, self._P_prior, self._theta_prior = self._x, self._P, th
+        self._S = self.p0[1] + self._r
+        self._nis = 0.0
+        self._t_update = t
+        self._gated = False
+        self.gate.restart()
 
     def predict(self, t_s: float, torque_nm: float) -> None:
         t, dt, self._u = step_inputs("predict", t_s, self._t, "torque_nm", torque_nm)
@@ -156,6 +167,13 @@ class ChangeEkf:
         e = y - w
         r = self._r
         S = p11 + r
+        nis = e * e / S
+        self._x_prior, self._P_prior, self._theta_prior = self._x, P_prior, self._theta
+        self._S, self._nis, self._t_update = S, nis, t
+        self._gated = not self.gate.admits(t, nis)
+        if self._gated:  # chi-square gate: the filter stays at its prior (module innovation)
+            self._innovation = e
+            return
         settled = t - self._t_reset >= self.reset_hold_s
         observable = settled and abs(self._g1) >= self.observability_threshold
         # gain K = P H^T / S with H = e_omega; theta row zeroed when unobservable (consider update)
@@ -293,6 +311,31 @@ class ChangeEkf:
     def confidence(self) -> float:
         ref2 = self.theta_std_ref * self.theta_std_ref
         return self._obs_level * ref2 / (ref2 + self._P[9])
+
+    @property
+    def innovation_variance(self) -> float:
+        """(rad/s)^2, S of the last update (with the R estimate in use)."""
+        return self._S
+
+    @property
+    def nis(self) -> float:
+        """Normalised innovation squared e^2/S of the last update."""
+        return self._nis
+
+    @property
+    def gated(self) -> bool:
+        """The last wheel-speed sample failed the chi-square gate."""
+        return self._gated
+
+    def diagnostics(self) -> UpdateDiagnostics:
+        """The last measurement update (prior, posterior, innovation, S, NIS), filterpy style;
+        ``P`` is the (v, omega, z) block of the augmented covariance."""
+        prior, post = sym4_to_rows(self._P_prior), sym4_to_rows(self._P)
+        return UpdateDiagnostics(
+            self._t_update, np.array(self._x_prior), np.array(prior)[:3, :3], self._theta_prior,
+            np.array(self._x), np.array(post)[:3, :3], self._theta, self._innovation, self._S,
+            self._nis, self._gated,
+        )  # fmt: skip
 
     @property
     def noise_variance_estimate(self) -> float:

@@ -15,13 +15,14 @@ continuous-time. The same config therefore works at 1 kHz, 100 Hz or irregular r
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 from roadest_can.errors import ConfigError
 from roadest_can.estimators.augmented_ekf import AugmentedEkf
 from roadest_can.estimators.base import Estimator
 from roadest_can.estimators.change_ekf import ChangeEkf
+from roadest_can.estimators.consistency import ConsistencyMonitor
 from roadest_can.estimators.passivity import PassivityObserver
 from roadest_can.estimators.pi_ekf import PiEkf
 from roadest_can.physics.params import VehicleParams
@@ -57,6 +58,23 @@ class ChangeEkfGains:
 
 
 @dataclass(frozen=True)
+class ConsistencyChecks:
+    """Honesty of ``pi_ekf`` and ``change_ekf``: the chi-square gate of a wheel-speed innovation
+    (:mod:`roadest_can.estimators.innovation`) and the consistency monitor of the gateway
+    (:mod:`roadest_can.estimators.consistency`); equations in ``docs/estimators.md``."""
+
+    gate_nis: float = (
+        30.0  #: NIS above which a wheel speed is rejected (chi-square 1 dof; inf: off)
+    )
+    gate_max_s: float = 0.05  #: s of consecutive rejections after which samples pass again
+    window_s: float = 1.0  #: s, exponential window of the monitor's NIS and innovation mean
+    nis_limit: float = 3.0  #: time-averaged NIS above which the status is DEGRADED
+    bias_limit: float = 50.0  #: chi-square(1) level of the innovation-mean test (DEGRADED above)
+    hold_s: float = 5.0  #: s the status stays DEGRADED after a check last failed
+    limit_margin: float = 0.01  #: theta within this fraction of a range bound rests on it
+
+
+@dataclass(frozen=True)
 class EstimatorConfig:
     """All estimator settings; see ``docs/estimators.md`` for what each one does."""
 
@@ -83,6 +101,7 @@ class EstimatorConfig:
     adaptive_q_max: float = 0.5  #: adaptive_ekf: 1/s, largest inflated q_theta
     passivity: PassivityGains = field(default_factory=PassivityGains)
     change: ChangeEkfGains = field(default_factory=ChangeEkfGains)
+    consistency: ConsistencyChecks = field(default_factory=ConsistencyChecks)
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
@@ -139,6 +158,15 @@ class EstimatorConfig:
         for key in ("q_theta", "cusum_drift", "jump_variance", "noise_window_s"):
             if not getattr(change, key) >= 0:
                 raise ConfigError(SOURCE, f"change.{key}", "must be >= 0")
+        checks = self.consistency
+        for key in ("gate_nis", "window_s", "nis_limit", "bias_limit"):
+            if not getattr(checks, key) > 0:  # inf allowed: that check off
+                raise ConfigError(SOURCE, f"consistency.{key}", "must be > 0")
+        for key in ("gate_max_s", "hold_s"):
+            if not (getattr(checks, key) >= 0 and math.isfinite(getattr(checks, key))):
+                raise ConfigError(SOURCE, f"consistency.{key}", "must be a finite number >= 0")
+        if not 0.0 <= checks.limit_margin < 0.5:
+            raise ConfigError(SOURCE, "consistency.limit_margin", "must be in [0, 0.5)")
 
     @classmethod
     def from_mapping(cls, mapping: Any, source: object = SOURCE) -> EstimatorConfig:
@@ -159,6 +187,32 @@ class EstimatorConfig:
         return load_ki_table(config_path(self.ki_table)).k_i_for(self.noise_variance)
 
 
+def make_monitor(config: EstimatorConfig, theta_bounds: tuple[float, float]) -> ConsistencyMonitor:
+    """The gateway's consistency monitor for an estimator clamped to ``theta_bounds``."""
+    c = config.consistency
+    return ConsistencyMonitor(
+        theta_bounds, window_s=c.window_s, nis_limit=c.nis_limit, bias_limit=c.bias_limit,
+        hold_s=c.hold_s, limit_margin=c.limit_margin, gate_nis=c.gate_nis,
+    )  # fmt: skip
+
+
+def physical_theta_bounds(
+    config: EstimatorConfig, theta_range: tuple[float, float] | None, source: object = SOURCE
+) -> EstimatorConfig:
+    """``config`` with theta clamped to the vehicle profile's physical ``theta_range`` as well:
+    the intersection of ``theta_bounds`` and that range (ConfigError if they do not overlap)."""
+    if theta_range is None:
+        return config
+    lo = max(config.theta_bounds[0], theta_range[0])
+    hi = min(config.theta_bounds[1], theta_range[1])
+    if not lo < hi:
+        raise ConfigError(source, "theta_bounds",
+                          f"{config.theta_bounds} does not overlap the vehicle's theta_range "
+                          f"{theta_range}")  # fmt: skip
+    theta0 = min(max(config.theta0, lo), hi)
+    return replace(config, theta_bounds=(lo, hi), theta0=theta0)
+
+
 def make_estimator(config: EstimatorConfig, params: VehicleParams) -> Estimator:
     """The estimator selected by ``config.kind``."""
     c = config
@@ -176,7 +230,8 @@ def make_estimator(config: EstimatorConfig, params: VehicleParams) -> Estimator:
         return PiEkf(
             params, noise_variance=c.noise_variance, k_i=c.resolved_k_i(), q_c=q_c, p0=p0,
             sensitivity=c.sensitivity, paper_sign=c.paper_sign, sensitivity_knee=c.sensitivity_knee,
-            q_theta=c.q_theta, observability_tau_s=c.observability_tau_s, **common,
+            q_theta=c.q_theta, observability_tau_s=c.observability_tau_s,
+            gate_nis=c.consistency.gate_nis, gate_max_s=c.consistency.gate_max_s, **common,
         )  # fmt: skip
     if c.kind == "passivity":
         g = c.passivity
@@ -195,8 +250,8 @@ def make_estimator(config: EstimatorConfig, params: VehicleParams) -> Estimator:
             params, noise_variance=c.noise_variance, q_c=q_c, q_theta=cg.q_theta, p0=p0,
             p_theta0=cg.p_theta0, cusum_drift=cg.cusum_drift, cusum_threshold=cg.cusum_threshold,
             jump_variance=cg.jump_variance, p_theta_max=cg.p_theta_max,
-            noise_window_s=cg.noise_window_s,
-            observability_tau_s=c.observability_tau_s, **common,
+            noise_window_s=cg.noise_window_s, observability_tau_s=c.observability_tau_s,
+            gate_nis=c.consistency.gate_nis, gate_max_s=c.consistency.gate_max_s, **common,
         )  # fmt: skip
     from roadest_can.estimators.adaptive_ekf import AdaptiveEkf
 

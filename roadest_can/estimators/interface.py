@@ -58,3 +58,19 @@ class Estimator(Protocol):
     def snapshot(self) -> dict[str, Any]: ...
 
     def restore(self, snapshot: dict[str, Any]) -> None: ...
+
+
+@runtime_checkable
+class DiagnosedEstimator(Estimator, Protocol):
+    """An estimator that reports its last wheel-speed update's statistics (``pi_ekf``,
+    ``change_ekf``; :mod:`roadest_can.estimators.innovation`): what the gateway's chi-square
+    gate counter and consistency monitor read."""
+
+    @property
+    def innovation_variance(self) -> float: ...  # S of the last update [(rad/s)^2]
+
+    @property
+    def nis(self) -> float: ...  # e^2 / S of the last update
+
+    @property
+    def gated(self) -> bool: ...  # the last sample failed the chi-square gate

@@ -75,6 +75,7 @@ from roadest_can.estimators.discretise import (
     propagate_augmented,
     sym_to_rows,
 )
+from roadest_can.estimators.innovation import InnovationGate, UpdateDiagnostics
 from roadest_can.physics.params import VehicleParams
 
 logger = logging.getLogger(__name__)
@@ -106,9 +107,13 @@ class PiEkf:
         observability_tau_s: float = 0.2,
         max_substep_s: float = 1e-3,
         reset_hold_s: float = 0.3,
+        gate_nis: float = math.inf,
+        gate_max_s: float = 0.05,
     ) -> None:
         self.params = params
         self.noise_variance = noise_variance  #: R, (rad/s)^2
+        #: chi-square gate of the wheel-speed innovation (:mod:`~roadest_can.estimators.innovation`)
+        self.gate = InnovationGate(gate_nis, gate_max_s)
         self.k_i = k_i  #: integral gain per 1 ms sample, theta per rad/s
         self.q_c = q_c  #: continuous process noise density (v, omega, z)
         self.p0 = p0  #: initial variances (v, omega, z)
@@ -154,6 +159,12 @@ class PiEkf:
         self._innovation = 0.0
         self._observable = False
         self._obs_level = 0.0
+        self._x_prior, self._P_prior, self._theta_prior = self._x, self._P, th
+        self._S = self.p0[1] + self.noise_variance
+        self._nis = 0.0
+        self._t_update = t
+        self._gated = False
+        self.gate.restart()
 
     def predict(self, t_s: float, torque_nm: float) -> None:
         t, dt, self._u = step_inputs("predict", t_s, self._t, "torque_nm", torque_nm)
@@ -173,6 +184,8 @@ class PiEkf:
         s0, s1, s2 = self._W
         e = y - w
         S = p11 + self.noise_variance
+        if not self._admit(t, e, S):
+            return
         k0, k1, k2 = p01 / S, p11 / S, p12 / S
         # Joseph form (I-KH)P(I-KH)^T + K R K^T with H = [0,1,0]: symmetric and PSD
         P = joseph_omega_update3(self._P, S, (k0, k1, k2))
@@ -200,6 +213,17 @@ class PiEkf:
         self._x, self._P, self._W, self._theta = x, P, W, theta
 
     # -- internals ---------------------------------------------------------------------------
+    def _admit(self, t: float, e: float, S: float) -> bool:
+        """Record the prior and the innovation statistics; False if the chi-square gate rejects
+        the sample (then the filter stays at its prior, as if the sample had not come)."""
+        nis = e * e / S
+        self._x_prior, self._P_prior, self._theta_prior = self._x, self._P, self._theta
+        self._S, self._nis, self._t_update = S, nis, t
+        self._gated = not self.gate.admits(t, nis)
+        if self._gated:
+            self._innovation = e
+        return not self._gated
+
     def _integral_gain(self, t: float) -> float:
         """``K_I (dt/1 ms) d`` of eq. (19) for a measurement at ``t``; sets ``observable``."""
         scale = self.k_i * (t - self._t_meas) / PAPER_SAMPLE_S
@@ -226,6 +250,8 @@ class PiEkf:
         p01, p11, p12 = P_prior[1], P_prior[4], P_prior[5]
         e = y - w
         S = p11 + self.noise_variance
+        if not self._admit(t, e, S):
+            return
         k0, k1, k2 = p01 / S, p11 / S, p12 / S
         k3 = self._integral_gain(t)  # theta keeps its own gain (a consider update)
         # Joseph form with H = e_1, for any gain
@@ -347,6 +373,30 @@ class PiEkf:
     @property
     def observable(self) -> bool:
         return self._observable
+
+    @property
+    def innovation_variance(self) -> float:
+        """(rad/s)^2, S of the last update."""
+        return self._S
+
+    @property
+    def nis(self) -> float:
+        """Normalised innovation squared e^2/S of the last update."""
+        return self._nis
+
+    @property
+    def gated(self) -> bool:
+        """The last wheel-speed sample failed the chi-square gate."""
+        return self._gated
+
+    def diagnostics(self) -> UpdateDiagnostics:
+        """The last measurement update (prior, posterior, innovation, S, NIS), filterpy style.
+        During the reset hold ``P`` holds the covariance given theta's joint one."""
+        return UpdateDiagnostics(
+            self._t_update, np.array(self._x_prior), np.array(sym_to_rows(self._P_prior)),
+            self._theta_prior, np.array(self._x), np.array(sym_to_rows(self._P)), self._theta,
+            self._innovation, self._S, self._nis, self._gated,
+        )  # fmt: skip
 
     @property
     def confidence(self) -> float:

@@ -4,7 +4,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from roadest_can.estimators.config import EstimatorConfig, make_estimator
+from roadest_can.estimators.config import (
+    EstimatorConfig,
+    make_estimator,
+    make_monitor,
+    physical_theta_bounds,
+)
 from roadest_can.gateway.config import GatewayConfig
 from roadest_can.gateway.core import GatewayCore
 from roadest_can.gateway.inputs import build_gate, resolve_signal_map
@@ -44,6 +49,19 @@ def one_wheel_params(vehicle: str | None) -> VehicleParams:
     return load_vehicle_params(path)
 
 
+def one_wheel_theta_range(vehicle: str | None) -> tuple[float, float] | None:
+    """The physical theta range of the one-wheel model: the profile's ``theta_range`` (the
+    default ``configs/vehicle.yaml`` is the ``paper_wheel`` profile's wheel), None for a
+    one-wheel parameter YAML of another rig (then ``estimator.theta_bounds`` alone)."""
+    if vehicle is None:
+        return load_vehicle_profile("paper_wheel").theta_range
+    path = vehicle_profile_path(vehicle)
+    mapping = load_yaml(path)
+    if isinstance(mapping, dict) and "mass_kg" in mapping:
+        return profile_from_mapping(mapping, path).theta_range
+    return None
+
+
 def build_core(config: GatewayConfig) -> GatewayCore | VehicleCore:
     """Vehicle parameters, estimator, input gate and encoder, all validated (ConfigError).
 
@@ -55,10 +73,17 @@ def build_core(config: GatewayConfig) -> GatewayCore | VehicleCore:
     if isinstance(signal_map, VehicleSignalMap):
         return _build_vehicle_core(config, signal_map, vehicle)
     params = one_wheel_params(vehicle)
-    estimator_config = EstimatorConfig.from_mapping(config.estimator, f"{config.source}: estimator")
+    source = f"{config.source}: estimator"
+    estimator_config = physical_theta_bounds(
+        EstimatorConfig.from_mapping(config.estimator, source),
+        one_wheel_theta_range(vehicle),
+        source,
+    )
     estimator = make_estimator(estimator_config, params)
+    bounds = estimator_config.theta_bounds
+    monitor = make_monitor(estimator_config, (bounds[0], bounds[1]))
     gate = build_gate(config.inputs, config.source)
-    return GatewayCore(gate, estimator, params, config.outputs)
+    return GatewayCore(gate, estimator, params, config.outputs, monitor=monitor)
 
 
 def _build_vehicle_core(

@@ -24,13 +24,15 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 import can
 
 from roadest_can.errors import InvalidInputError
 from roadest_can.estimators.base import Estimator
+from roadest_can.estimators.consistency import ConsistencyMonitor
+from roadest_can.estimators.interface import DiagnosedEstimator
 from roadest_can.frame import Frame
 from roadest_can.gateway.config import OutputConfig
 from roadest_can.physics import lugre
@@ -126,9 +128,14 @@ class GateCounts(Protocol):
 
 
 def core_stats(
-    gate: GateCounts, estimates: OutputSchedule, restarts: int, estimator_errors: int
+    gate: GateCounts,
+    estimates: OutputSchedule,
+    restarts: int,
+    estimator_errors: int,
+    monitor: ConsistencyMonitor | None = None,
 ) -> CoreStats:
     """The :class:`CoreStats` of a core (either kind) from its gate and its counters."""
+    failures = {} if monitor is None else {c.value: n for c, n in monitor.failures.items() if n}
     return CoreStats(
         accepted=gate.accepted,
         ignored=gate.ignored,
@@ -137,6 +144,7 @@ def core_stats(
         estimates_skipped=estimates.skipped,
         restarts=restarts,
         estimator_errors=estimator_errors,
+        inconsistencies=failures,
     )
 
 
@@ -193,6 +201,9 @@ class CoreStats:
     estimates_skipped: int  #: RoadEstimate deadlines skipped because the loop ran late
     restarts: int  #: filter (re)starts
     estimator_errors: int  #: inputs the estimator refused
+    #: times the consistency monitor found the model not fitting, by check (Inconsistency
+    #: values), nonzero only
+    inconsistencies: dict[str, int] = field(default_factory=dict)
 
     def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
         return reduce_dataclass(self)  # compiled: pickle through __init__
@@ -208,9 +219,14 @@ class GatewayCore:
         params: VehicleParams,
         outputs: OutputConfig,
         encoder: Encoder | None = None,
+        monitor: ConsistencyMonitor | None = None,
     ) -> None:
         self.gate = gate
         self.estimator = estimator
+        #: innovation statistics and theta's range (None: the status does not look at them)
+        self.monitor = monitor
+        #: the estimator, if it reports its innovation statistics (gate, NIS)
+        self._diagnosed = estimator if isinstance(estimator, DiagnosedEstimator) else None
         self.params = params
         self.outputs = outputs
         self.encoder = encoder or Encoder()
@@ -235,7 +251,9 @@ class GatewayCore:
 
     # -- counters -------------------------------------------------------------------------------
     def stats(self) -> CoreStats:
-        return core_stats(self.gate, self.estimates, self.restarts, self.estimator_errors)
+        return core_stats(
+            self.gate, self.estimates, self.restarts, self.estimator_errors, self.monitor
+        )
 
     def carry_over(self, previous: GatewayCore) -> None:
         """Continue from ``previous`` (a config reload): its estimate, its counters, and its
@@ -246,6 +264,8 @@ class GatewayCore:
         carry_gate_counts(self.gate, previous.gate)
         self.estimator_errors = previous.estimator_errors
         self.restarts = previous.restarts
+        if self.monitor is not None and previous.monitor is not None:
+            self.monitor.failures = dict(previous.monitor.failures)
         self.estimates.continue_from(previous.estimates)
         self.status_frames.continue_from(previous.status_frames)
         self.last = previous.last
@@ -353,10 +373,28 @@ class GatewayCore:
                 return  # no torque, no model: hold
             if self._running:
                 est.update(max(sample.t_s, est.t_s), sample.value)
+                self._after_update()
             else:
                 self._start_running(sample)
         except InvalidInputError as exc:
             self._estimator_failed(exc)
+
+    def _after_update(self) -> None:
+        """Count a wheel speed that failed the estimator's chi-square gate; feed the monitor."""
+        diag = self._diagnosed
+        if diag is None:
+            return
+        gated = diag.gated
+        if gated:
+            self.gate.rejections[RejectReason.INNOVATION] += 1
+            self._warn.warning(
+                RejectReason.INNOVATION, diag.t_s, "wheel speed failed the innovation gate "
+                "(NIS %.1f)", diag.nis,
+            )  # fmt: skip
+        if self.monitor is not None:
+            self.monitor.observe(
+                diag.t_s, diag.innovation, diag.innovation_variance, gated, diag.theta
+            )
 
     def _stop_filter(self) -> None:
         """Stop the filter, theta held (with its variance, for the restart)."""
@@ -398,6 +436,8 @@ class GatewayCore:
                 log.debug("state file: theta only (%s)", exc)
         self._running = True
         self.restarts += 1
+        if self.monitor is not None:
+            self.monitor.restart()
 
     def _restore_theta_variance(self, snapshot: dict[str, Any]) -> None:
         restored = dict(self.estimator.snapshot())
@@ -417,7 +457,7 @@ class GatewayCore:
         if self._running:  # the filter's state; held at its last sample while an input is stale
             est = self.estimator
             v, omega, z = est.state
-            status = self._status(input_status)
+            status = self._status(t_s, input_status)
             held = self._held_theta
             # re-converging after an outage: the theta of before it is published (and the status
             # says CONVERGING) until the restarted filter's own covariance says it has converged
@@ -445,7 +485,13 @@ class GatewayCore:
             t_s, theta, theta_std, p.mu_max(theta), v, omega, force, slip, innovation, status
         )
 
-    def _status(self, input_status: Status) -> Status:
+    def _status(self, t_s: float, input_status: Status) -> Status:
+        status = self._filter_status(input_status)
+        if status is Status.OK and self.monitor is not None and self.monitor.degraded(t_s):
+            return Status.DEGRADED  # the model does not fit the data, or theta on its limit
+        return status
+
+    def _filter_status(self, input_status: Status) -> Status:
         est = self.estimator
         if input_status is not Status.OK:
             return input_status

@@ -1,0 +1,116 @@
+"""Does the model fit the data? A consistency monitor on the one-wheel EKFs' innovations.
+
+The gateway core (:mod:`roadest_can.gateway.core`) feeds it every wheel-speed update of the
+estimator (time, innovation ``e``, its variance ``S``, whether the chi-square gate rejected it,
+theta) and asks :meth:`ConsistencyMonitor.degraded` when it decides the status. Three checks, each
+of which turns the status to DEGRADED, and keeps it there for ``hold_s`` after it last failed:
+
+* **Innovation power** (time-averaged NIS, Bar-Shalom et al. 2001, 5.4.2): the exponentially
+  weighted mean of ``NIS = e^2/S`` over ``window_s`` is 1 for a consistent filter; above
+  ``nis_limit`` the innovations are larger than the filter believes (a frozen or wrong sensor, a
+  model that has lost the data). Gated samples enter with ``NIS`` capped at the gate's threshold,
+  so that one spike (rejected by the gate) does not raise it alone.
+* **Innovation bias**: the weighted mean ``m`` of ``nu = e/sqrt(S)`` over the same window, with
+  weights ``a_k = 1 - exp(-dt_k/window_s)``. For white, unit-variance ``nu`` its variance is
+  ``V = sum_k w_k^2`` (``V <- (1-a)^2 V + a^2``), so ``T = m^2/V`` is chi-square(1); above
+  ``bias_limit`` the filter's prediction is off in one direction for longer than noise explains.
+  That is what a wrong torque, inertia or load does while theta is still moving to absorb it
+  (``change_ekf`` re-estimates R, so the power test alone does not see it: the R estimate grows
+  with the misfit and the NIS stays near 1).
+* **Range limit**: theta rests on a bound of the physical range (within ``limit_margin`` of it,
+  relative): the data ask for a theta that the vehicle profile says no road has.
+
+Nothing here reads the clock or changes the estimator.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+
+
+class Inconsistency(enum.Enum):
+    """Why the monitor says the model does not fit the data."""
+
+    NIS = "nis"  #: time-averaged NIS above its limit
+    BIAS = "bias"  #: innovation mean off zero beyond its chi-square limit
+    RANGE = "theta_range"  #: theta on a bound of its physical range
+
+
+class ConsistencyMonitor:
+    """Windowed innovation statistics and theta's range (module doc)."""
+
+    def __init__(
+        self,
+        theta_bounds: tuple[float, float],
+        *,
+        window_s: float,
+        nis_limit: float,
+        bias_limit: float,
+        hold_s: float,
+        limit_margin: float,
+        gate_nis: float,
+    ) -> None:
+        self.theta_bounds = theta_bounds
+        self.window_s = window_s  #: s, exponential window of both statistics
+        self.nis_limit = nis_limit  #: time-averaged NIS above which the status is DEGRADED
+        self.bias_limit = bias_limit  #: chi-square(1) level of the innovation-mean test
+        self.hold_s = hold_s  #: s DEGRADED after a check last failed
+        self.limit_margin = limit_margin  #: relative distance to a bound that counts as on it
+        self.gate_nis = gate_nis  #: NIS cap of a gated sample in the average
+        self.failures: dict[Inconsistency, int] = {c: 0 for c in Inconsistency}  #: onsets
+        self.restart()
+
+    def restart(self) -> None:
+        """Forget the statistics (a filter restart); counters stay."""
+        self.mean_nis = 1.0  #: time-averaged NIS
+        self.mean_nu = 0.0  #: weighted mean of the normalised innovation
+        self._weight2 = 0.0  # sum of squared weights: the variance of mean_nu under H0
+        self._t_s: float | None = None
+        self._failed_at_s: dict[Inconsistency, float] = {}
+        self._failing: set[Inconsistency] = set()
+
+    @property
+    def bias_statistic(self) -> float:
+        """``T = m^2 / V``, chi-square(1) while the innovations are white and unbiased."""
+        if self._weight2 <= 0.0:
+            return 0.0
+        return self.mean_nu * self.mean_nu / self._weight2
+
+    def observe(self, t_s: float, innovation: float, variance: float, gated: bool,
+                theta: float) -> None:  # fmt: skip
+        """One wheel-speed update of the estimator at ``t_s``."""
+        if not (variance > 0.0 and math.isfinite(innovation) and math.isfinite(theta)):
+            return
+        dt = 0.0 if self._t_s is None else t_s - self._t_s
+        self._t_s = t_s
+        if dt > 0.0:
+            a = 1.0 - math.exp(-dt / self.window_s)
+            nis = innovation * innovation / variance
+            if gated and nis > self.gate_nis:
+                nis = self.gate_nis
+            nu = innovation / math.sqrt(variance)
+            self.mean_nis += a * (nis - self.mean_nis)
+            self.mean_nu += a * (nu - self.mean_nu)
+            self._weight2 = (1.0 - a) * (1.0 - a) * self._weight2 + a * a
+        lo, hi = self.theta_bounds
+        margin = self.limit_margin
+        failing = {
+            Inconsistency.NIS: self.mean_nis > self.nis_limit,
+            Inconsistency.BIAS: self.bias_statistic > self.bias_limit,
+            Inconsistency.RANGE: theta <= lo * (1.0 + margin) or theta >= hi * (1.0 - margin),
+        }
+        for check, fails in failing.items():
+            if not fails:
+                self._failing.discard(check)
+                continue
+            if check not in self._failing:
+                self._failing.add(check)
+                last = self._failed_at_s.get(check)
+                if last is None or t_s - last > self.hold_s:  # a new onset, not a flicker
+                    self.failures[check] += 1
+            self._failed_at_s[check] = t_s
+
+    def degraded(self, t_s: float) -> list[Inconsistency]:
+        """The checks that failed within ``hold_s`` before ``t_s`` (empty: consistent)."""
+        return [c for c, at in self._failed_at_s.items() if t_s - at <= self.hold_s]
