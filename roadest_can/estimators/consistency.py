@@ -59,6 +59,7 @@ class ConsistencyMonitor:
         self.limit_margin = limit_margin  #: relative distance to a bound that counts as on it
         self.gate_nis = gate_nis  #: NIS cap of a gated sample in the average
         self.failures: dict[Inconsistency, int] = {c: 0 for c in Inconsistency}  #: onsets
+        self.peak_nis = 0.0  #: largest NIS of one update seen (gated or not), since construction
         self.restart()
 
     def restart(self) -> None:
@@ -87,6 +88,8 @@ class ConsistencyMonitor:
         if dt > 0.0:
             a = 1.0 - math.exp(-dt / self.window_s)
             nis = innovation * innovation / variance
+            if nis > self.peak_nis:
+                self.peak_nis = nis
             if gated and nis > self.gate_nis:
                 nis = self.gate_nis
             nu = innovation / math.sqrt(variance)

@@ -12,7 +12,8 @@ Reported per case, over the RoadEstimate frames (every 10 ms):
 * ``ok_wrong_class_share``: the share of the run with status OK and the road class
   (:mod:`roadest_can.vehicle.road_class`, the paper's ``mu_s``) not the true one; and
   ``ok_off_by_two_share``: more than one class off;
-* ``stayed_in_class_while_ok``: no OK estimate in another class than the truth's;
+* ``within_one_class_while_ok``: no OK estimate more than one class off the truth (the
+  issue's check: "no road class wrong by more than one step while the status is OK");
 * ``cannot_tell_share``: the share with a status that says the estimate is not to be trusted
   (DEGRADED: the consistency monitor or theta on its range limit);
 * ``gated``, ``inconsistencies``: the gate's rejections and the monitor's onsets by check.
@@ -28,6 +29,7 @@ from typing import Any
 
 from roadest_can.ecu.traffic import TrafficConfig, generate
 from roadest_can.estimators.config import (
+    ConsistencyChecks,
     EstimatorConfig,
     make_estimator,
     make_monitor,
@@ -44,6 +46,7 @@ from roadest_can.protocol.status import Status
 from roadest_can.vehicle.road_class import RoadClass, classify_theta
 
 ORDER = list(RoadClass)
+GATE_OFF = 1e12  #: a chi-square gate that never rejects
 TORQUE_ERRORS = (-0.05, -0.04, -0.02, 0.02, 0.04, 0.05)
 PARAM_ERRORS = (-0.10, 0.10)
 #: the scenarios of the sweep: the issue's traction run and the paper's braking run
@@ -64,10 +67,12 @@ class CaseResult:
     ok_share: float
     ok_wrong_class_share: float
     ok_off_by_two_share: float
-    stayed_in_class_while_ok: bool
+    within_one_class_while_ok: bool
     cannot_tell_share: float
     gated: int
     inconsistencies: dict[str, int]
+    honest: bool  #: with the range, gate and monitor (False: the gateway before them)
+    peak_nis: float  #: the largest NIS of one wheel-speed update (0 when not honest)
 
 
 def run_case(
@@ -77,13 +82,14 @@ def run_case(
     torque_scale: float = 1.0,
     params_change: dict[str, float] | None = None,
     gateway_config: str | Path | None = None,
+    honest: bool = True,
 ) -> CaseResult:
     """One scenario through the gateway core with one calibration error (module doc)."""
     scenario = load_scenario(scenario_name)
     truth = load_vehicle_params()
     config = load_gateway_config(gateway_config)
     change: dict[str, Any] = dict(params_change or {})
-    core = _one_wheel_core(config, dataclasses.replace(truth, **change))
+    core = _one_wheel_core(config, dataclasses.replace(truth, **change), honest)
     frames = generate(scenario, truth, TrafficConfig(torque_scale=torque_scale))
     period_s = 1.0 / config.loop.rate_hz
     tick_s = period_s
@@ -124,23 +130,32 @@ def run_case(
         ok_share=ok / duration,
         ok_wrong_class_share=wrong_class / duration,
         ok_off_by_two_share=off_two / duration,
-        stayed_in_class_while_ok=wrong_class == 0.0,
+        within_one_class_while_ok=off_two == 0.0,
         cannot_tell_share=cannot / duration,
         gated=stats.rejections.get(RejectReason.INNOVATION.value, 0),
         inconsistencies=stats.inconsistencies,
+        honest=honest,
+        peak_nis=core.monitor.peak_nis if core.monitor is not None else 0.0,
     )
 
 
-def _one_wheel_core(config: GatewayConfig, params: VehicleParams) -> GatewayCore:
-    """What :func:`~roadest_can.gateway.assembly.build_core` builds, with ``params``."""
+def _one_wheel_core(config: GatewayConfig, params: VehicleParams, honest: bool) -> GatewayCore:
+    """What :func:`~roadest_can.gateway.assembly.build_core` builds, with ``params``; not
+    ``honest``: the gateway before the physical range, the gate and the monitor."""
     source = f"{config.source}: estimator"
-    estimator_config = physical_theta_bounds(
-        EstimatorConfig.from_mapping(config.estimator, source), one_wheel_theta_range(None), source
-    )
+    estimator_config = EstimatorConfig.from_mapping(config.estimator, source)
+    if honest:
+        estimator_config = physical_theta_bounds(
+            estimator_config, one_wheel_theta_range(None), source
+        )
+    else:
+        off = ConsistencyChecks(gate_nis=GATE_OFF)
+        estimator_config = dataclasses.replace(estimator_config, consistency=off)
     bounds = estimator_config.theta_bounds
+    monitor = make_monitor(estimator_config, (bounds[0], bounds[1])) if honest else None
     return GatewayCore(
         build_gate(config.inputs, config.source), make_estimator(estimator_config, params),
-        params, config.outputs, monitor=make_monitor(estimator_config, (bounds[0], bounds[1])),
+        params, config.outputs, monitor=monitor,
     )  # fmt: skip
 
 
@@ -157,11 +172,16 @@ def sweep_cases() -> list[tuple[str, float, dict[str, float]]]:
 def run_sweep() -> dict[str, Any]:
     """The whole sweep and the correct-data runs, as a JSON-ready mapping."""
     sweep = [
-        run_case(name, case, torque_scale=scale, params_change=change)
+        run_case(name, case, torque_scale=scale, params_change=change, honest=honest)
         for name in SWEEP_SCENARIOS
         for case, scale, change in sweep_cases()
+        for honest in (False, True)
     ]
-    correct = [run_case(name, "true inputs") for name in CORRECT_SCENARIOS]
+    correct = [
+        run_case(name, "true inputs", honest=honest)
+        for name in CORRECT_SCENARIOS
+        for honest in (False, True)
+    ]
     return {
         "command": "scripts/calibration_sweep.py --one-wheel",
         "gateway_config": "configs/gateway.yaml",
@@ -181,25 +201,36 @@ def markdown(result: dict[str, Any]) -> str:
         "",
     ]
     head = (
-        "| scenario | case | theta ISE | hold theta=1 | OK | OK, wrong class | OK, 2+ classes off "
-        "| stayed in class while OK | DEGRADED (cannot tell) | gated | monitor onsets |"
+        "| scenario | case | theta ISE (before) | hold theta=1 | OK (before) "
+        "| OK, wrong class (before) | OK, 2+ classes off | within one class while OK "
+        "| DEGRADED: cannot tell | gated | peak NIS | monitor onsets |"
     )
-    rule = "|" + "---|" * 11
+    rule = "|" + "---|" * 12
 
-    def row(r: dict[str, Any]) -> str:
-        stayed = "yes" if r["stayed_in_class_while_ok"] else "no"
+    def row(r: dict[str, Any], b: dict[str, Any]) -> str:
+        within = "yes" if r["within_one_class_while_ok"] else "no"
         onsets = ", ".join(f"{k} {v}" for k, v in sorted(r["inconsistencies"].items())) or "-"
         return (
-            f"| {r['scenario']} | {r['case']} | {r['ise']:.3f} | {r['hold_ise']:.3f} "
-            f"| {r['ok_share']:.1%} | {r['ok_wrong_class_share']:.1%} "
-            f"| {r['ok_off_by_two_share']:.1%} | {stayed} "
-            f"| {r['cannot_tell_share']:.1%} | {r['gated']} | {onsets} |"
+            f"| {r['scenario']} | {r['case']} | {r['ise']:.3f} ({b['ise']:.3f}) "
+            f"| {r['hold_ise']:.3f} | {r['ok_share']:.1%} ({b['ok_share']:.1%}) "
+            f"| {r['ok_wrong_class_share']:.1%} ({b['ok_wrong_class_share']:.1%}) "
+            f"| {r['ok_off_by_two_share']:.1%} | {within} "
+            f"| {r['cannot_tell_share']:.1%} | {r['gated']} | {r['peak_nis']:.1f} | {onsets} |"
         )
 
+    def rows(runs: list[dict[str, Any]]) -> list[str]:
+        before = {(b["scenario"], b["case"]): b for b in runs if not b["honest"]}
+        return [row(r, before[r["scenario"], r["case"]]) for r in runs if r["honest"]]
+
+    lines += [
+        "(before): the same run through the gateway without the physical theta range, the gate "
+        "and the monitor (estimator theta_bounds [0.3, 4]).",
+        "",
+    ]
     lines += ["## Calibration errors", "", head, rule]
-    lines += [row(r) for r in result["sweep"]]
+    lines += rows(result["sweep"])
     lines += ["", "## Correct data (gate and monitor should stay quiet)", "", head, rule]
-    lines += [row(r) for r in result["correct_data"]]
+    lines += rows(result["correct_data"])
     return "\n".join(lines) + "\n"
 
 

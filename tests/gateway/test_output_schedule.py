@@ -127,14 +127,16 @@ def test_estimator_status_carries_the_skipped_count_and_the_core_stats_it(config
 def test_an_unhealthy_link_makes_the_estimate_degraded(config) -> None:
     core, enc = build_core(config), Encoder()
     t = T0_S
+    # a free-rolling wheel (no torque, constant speed): data the model fits, so only the link
+    # can make it DEGRADED (a constant speed under a brake torque fails the consistency monitor)
     for _ in range(600):
-        core.on_frame(enc.wheel_torque(t, -1.5))
+        core.on_frame(enc.wheel_torque(t, 0.0))
         core.on_frame(enc.wheel_speed(t, 100.0))
         t += 0.001
         core.tick(t)
     healthy = core.last.status
     for _ in range(20):  # two estimate cycles with the link down
-        core.on_frame(enc.wheel_torque(t, -1.5))
+        core.on_frame(enc.wheel_torque(t, 0.0))
         core.on_frame(enc.wheel_speed(t, 100.0))
         t += 0.001
         core.tick(t, link_healthy=False)
