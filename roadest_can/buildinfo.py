@@ -30,6 +30,8 @@ COMPILED_MODULES: tuple[str, ...] = (
     "roadest_can.estimators.discretise",
     "roadest_can.estimators.pi_ekf",
     "roadest_can.estimators.change_ekf",
+    "roadest_can.estimators.innovation",
+    "roadest_can.estimators.consistency",
     "roadest_can.estimators.passivity",
     "roadest_can.protocol.checksum",
     "roadest_can.protocol.ratelimit",

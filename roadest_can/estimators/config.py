@@ -227,11 +227,14 @@ def make_estimator(config: EstimatorConfig, params: VehicleParams) -> Estimator:
     q_c = (c.q_c[0], c.q_c[1], c.q_c[2])
     p0 = (c.p0[0], c.p0[1], c.p0[2])
     if c.kind == "pi_ekf":
+        # eq. (19) literally ("paper") is the paper's filter, gate included: none (its fixed sign
+        # diverges under traction, and the paper's figures show that divergence as it was)
+        paper_gate = math.inf if c.sensitivity == "paper" else c.consistency.gate_nis
         return PiEkf(
             params, noise_variance=c.noise_variance, k_i=c.resolved_k_i(), q_c=q_c, p0=p0,
             sensitivity=c.sensitivity, paper_sign=c.paper_sign, sensitivity_knee=c.sensitivity_knee,
             q_theta=c.q_theta, observability_tau_s=c.observability_tau_s,
-            gate_nis=c.consistency.gate_nis, gate_max_s=c.consistency.gate_max_s, **common,
+            gate_nis=paper_gate, gate_max_s=c.consistency.gate_max_s, **common,
         )  # fmt: skip
     if c.kind == "passivity":
         g = c.passivity

@@ -37,6 +37,10 @@ class Inconsistency(enum.Enum):
     RANGE = "theta_range"  #: theta on a bound of its physical range
 
 
+#: the checks in the order of the monitor's per-check lists
+CHECKS = (Inconsistency.NIS, Inconsistency.BIAS, Inconsistency.RANGE)
+
+
 class ConsistencyMonitor:
     """Windowed innovation statistics and theta's range (module doc)."""
 
@@ -60,16 +64,18 @@ class ConsistencyMonitor:
         self.gate_nis = gate_nis  #: NIS cap of a gated sample in the average
         self.failures: dict[Inconsistency, int] = {c: 0 for c in Inconsistency}  #: onsets
         self.peak_nis = 0.0  #: largest NIS of one update seen (gated or not), since construction
+        self.peak_bias = 0.0  #: largest innovation-mean statistic T seen, since construction
         self.restart()
 
     def restart(self) -> None:
-        """Forget the statistics (a filter restart); counters stay."""
+        """Forget the statistics (a filter restart); counters and peaks stay."""
         self.mean_nis = 1.0  #: time-averaged NIS
         self.mean_nu = 0.0  #: weighted mean of the normalised innovation
         self._weight2 = 0.0  # sum of squared weights: the variance of mean_nu under H0
-        self._t_s: float | None = None
-        self._failed_at_s: dict[Inconsistency, float] = {}
-        self._failing: set[Inconsistency] = set()
+        self._t_s = math.nan  # time of the last update (NaN: none yet)
+        # per check (NIS, BIAS, RANGE): failing at the last update, time it last failed
+        self._failing = [False, False, False]
+        self._failed_at_s = [-math.inf, -math.inf, -math.inf]
 
     @property
     def bias_statistic(self) -> float:
@@ -80,12 +86,13 @@ class ConsistencyMonitor:
 
     def observe(self, t_s: float, innovation: float, variance: float, gated: bool,
                 theta: float) -> None:  # fmt: skip
-        """One wheel-speed update of the estimator at ``t_s``."""
-        if not (variance > 0.0 and math.isfinite(innovation) and math.isfinite(theta)):
+        """One wheel-speed update of the estimator at ``t_s`` (the estimator's numbers are
+        finite: it refuses anything else)."""
+        if not variance > 0.0:
             return
-        dt = 0.0 if self._t_s is None else t_s - self._t_s
+        dt = t_s - self._t_s
         self._t_s = t_s
-        if dt > 0.0:
+        if dt > 0.0:  # False for the first update (NaN)
             a = 1.0 - math.exp(-dt / self.window_s)
             nis = innovation * innovation / variance
             if nis > self.peak_nis:
@@ -96,24 +103,26 @@ class ConsistencyMonitor:
             self.mean_nis += a * (nis - self.mean_nis)
             self.mean_nu += a * (nu - self.mean_nu)
             self._weight2 = (1.0 - a) * (1.0 - a) * self._weight2 + a * a
+        bias = self.bias_statistic
+        if bias > self.peak_bias:
+            self.peak_bias = bias
         lo, hi = self.theta_bounds
         margin = self.limit_margin
-        failing = {
-            Inconsistency.NIS: self.mean_nis > self.nis_limit,
-            Inconsistency.BIAS: self.bias_statistic > self.bias_limit,
-            Inconsistency.RANGE: theta <= lo * (1.0 + margin) or theta >= hi * (1.0 - margin),
-        }
-        for check, fails in failing.items():
-            if not fails:
-                self._failing.discard(check)
-                continue
-            if check not in self._failing:
-                self._failing.add(check)
-                last = self._failed_at_s.get(check)
-                if last is None or t_s - last > self.hold_s:  # a new onset, not a flicker
-                    self.failures[check] += 1
-            self._failed_at_s[check] = t_s
+        self._check(0, self.mean_nis > self.nis_limit, t_s)
+        self._check(1, bias > self.bias_limit, t_s)
+        self._check(2, theta <= lo * (1.0 + margin) or theta >= hi * (1.0 - margin), t_s)
+
+    def _check(self, index: int, fails: bool, t_s: float) -> None:
+        if not fails:
+            self._failing[index] = False
+            return
+        if not self._failing[index]:
+            self._failing[index] = True
+            if t_s - self._failed_at_s[index] > self.hold_s:  # a new onset, not a flicker
+                self.failures[CHECKS[index]] += 1
+        self._failed_at_s[index] = t_s
 
     def degraded(self, t_s: float) -> list[Inconsistency]:
         """The checks that failed within ``hold_s`` before ``t_s`` (empty: consistent)."""
-        return [c for c, at in self._failed_at_s.items() if t_s - at <= self.hold_s]
+        failed = zip(CHECKS, self._failed_at_s, strict=True)
+        return [c for c, at in failed if t_s - at <= self.hold_s]

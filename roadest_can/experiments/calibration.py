@@ -73,6 +73,7 @@ class CaseResult:
     inconsistencies: dict[str, int]
     honest: bool  #: with the range, gate and monitor (False: the gateway before them)
     peak_nis: float  #: the largest NIS of one wheel-speed update (0 when not honest)
+    peak_bias: float  #: the largest innovation-mean statistic T (0 when not honest)
 
 
 def run_case(
@@ -136,6 +137,7 @@ def run_case(
         inconsistencies=stats.inconsistencies,
         honest=honest,
         peak_nis=core.monitor.peak_nis if core.monitor is not None else 0.0,
+        peak_bias=core.monitor.peak_bias if core.monitor is not None else 0.0,
     )
 
 
@@ -203,9 +205,9 @@ def markdown(result: dict[str, Any]) -> str:
     head = (
         "| scenario | case | theta ISE (before) | hold theta=1 | OK (before) "
         "| OK, wrong class (before) | OK, 2+ classes off | within one class while OK "
-        "| DEGRADED: cannot tell | gated | peak NIS | monitor onsets |"
+        "| DEGRADED: cannot tell | gated | peak NIS | peak T | monitor onsets |"
     )
-    rule = "|" + "---|" * 12
+    rule = "|" + "---|" * 13
 
     def row(r: dict[str, Any], b: dict[str, Any]) -> str:
         within = "yes" if r["within_one_class_while_ok"] else "no"
@@ -215,7 +217,8 @@ def markdown(result: dict[str, Any]) -> str:
             f"| {r['hold_ise']:.3f} | {r['ok_share']:.1%} ({b['ok_share']:.1%}) "
             f"| {r['ok_wrong_class_share']:.1%} ({b['ok_wrong_class_share']:.1%}) "
             f"| {r['ok_off_by_two_share']:.1%} | {within} "
-            f"| {r['cannot_tell_share']:.1%} | {r['gated']} | {r['peak_nis']:.1f} | {onsets} |"
+            f"| {r['cannot_tell_share']:.1%} | {r['gated']} | {r['peak_nis']:.1f} "
+            f"| {r['peak_bias']:.1f} | {onsets} |"
         )
 
     def rows(runs: list[dict[str, Any]]) -> list[str]:
