@@ -16,6 +16,7 @@ from roadest_can.gateway.inputs import build_gate, resolve_signal_map
 from roadest_can.gateway.vehicle_core import VehicleCore
 from roadest_can.physics.params import VehicleParams, load_vehicle_params
 from roadest_can.protocol.signal_map import VehicleSignalMap
+from roadest_can.resources import config_path
 from roadest_can.typed_config import load_yaml
 from roadest_can.vehicle.profile import (
     VehicleProfile,
@@ -51,9 +52,10 @@ def one_wheel_params(vehicle: str | None) -> VehicleParams:
 
 def one_wheel_theta_range(vehicle: str | None) -> tuple[float, float] | None:
     """The physical theta range of the one-wheel model: the profile's ``theta_range`` (the
-    default ``configs/vehicle.yaml`` is the ``paper_wheel`` profile's wheel), None for a
-    one-wheel parameter YAML of another rig (then ``estimator.theta_bounds`` alone)."""
-    if vehicle is None:
+    default ``configs/vehicle.yaml``, named or not, is the ``paper_wheel`` profile's wheel),
+    None for a one-wheel parameter YAML of another rig (then ``estimator.theta_bounds`` alone)."""
+    default = config_path("vehicle.yaml")
+    if vehicle is None or (Path(vehicle).exists() and Path(vehicle).samefile(default)):
         return load_vehicle_profile("paper_wheel").theta_range
     path = vehicle_profile_path(vehicle)
     mapping = load_yaml(path)
