@@ -65,17 +65,18 @@ class ConsistencyMonitor:
         self.failures: dict[Inconsistency, int] = {c: 0 for c in Inconsistency}  #: onsets
         self.peak_nis = 0.0  #: largest NIS of one update seen (gated or not), since construction
         self.peak_bias = 0.0  #: largest innovation-mean statistic T seen, since construction
+        # per check (NIS, BIAS, RANGE): time it last failed (kept over a restart: the filter
+        # restarts from the theta that the check doubted), failing at the last update
+        self._failed_at_s = [-math.inf, -math.inf, -math.inf]
         self.restart()
 
     def restart(self) -> None:
-        """Forget the statistics (a filter restart); counters and peaks stay."""
+        """Forget the statistics (a filter restart); counters, peaks and holds stay."""
         self.mean_nis = 1.0  #: time-averaged NIS
         self.mean_nu = 0.0  #: weighted mean of the normalised innovation
         self._weight2 = 0.0  # sum of squared weights: the variance of mean_nu under H0
         self._t_s = math.nan  # time of the last update (NaN: none yet)
-        # per check (NIS, BIAS, RANGE): failing at the last update, time it last failed
         self._failing = [False, False, False]
-        self._failed_at_s = [-math.inf, -math.inf, -math.inf]
 
     @property
     def bias_statistic(self) -> float:

@@ -247,6 +247,8 @@ class GatewayDaemon:
         link = self.link
         lateness = self.scheduler.stats.summary() if self.scheduler else None
         rejected = ",".join(f"{r}={n}" for r, n in stats.rejections.items()) or "none"
+        # consistency-monitor onsets by check (estimators/consistency.py)
+        inconsistent = ",".join(f"{c}={n}" for c, n in stats.inconsistencies.items()) or "none"
         parts = [
             f"status={est.status.name if est else 'STARTING'}",
             f"theta={est.theta:.3f}" if est else "theta=-",
@@ -254,6 +256,7 @@ class GatewayDaemon:
             f"accepted={stats.accepted}",
             f"ignored={stats.ignored}",
             f"rejected={rejected}",
+            f"inconsistent={inconsistent}",
             f"estimates={stats.estimates_sent}",
             f"skipped={stats.estimates_skipped}",
         ]

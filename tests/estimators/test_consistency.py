@@ -96,3 +96,11 @@ def test_without_the_monitor_the_same_run_claims_ok(tmp_path: Path) -> None:
     r = run_case("traction_steps", "torque +4%", torque_scale=1.04, gateway_config=off)
     assert r.inconsistencies.get("bias", 0) == 0
     assert r.ok_wrong_class_share > 0.3, r
+
+
+def test_a_filter_restart_keeps_a_failed_check_held() -> None:
+    """The filter restarts from the theta the check doubted: the hold outlives the restart."""
+    mon = _monitor()
+    t = _feed(mon, np.random.default_rng(5).standard_normal(100), theta=BOUNDS[0])
+    mon.restart()
+    assert mon.degraded(t + 1.0) == [Inconsistency.RANGE] and mon.mean_nis == 1.0
