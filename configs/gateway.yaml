@@ -29,6 +29,8 @@ vehicle: null                 # vehicle parameter YAML; default configs/vehicle.
 estimator:                    # roadest_can/estimators/config.py
   kind: change_ekf          # PI-EKF in spirit, theta as a state + road-change detector (docs/estimators.md); pi_ekf = the paper's
   noise_variance: 0.1         # R of the wheel-speed measurement, (rad/s)^2; K_I from configs/ki_table.yaml
+  # consistency: {gate_nis: 30, window_s: 1, nis_limit: 3, bias_limit: 50, hold_s: 5}
+  #   chi-square gate of a wheel speed and the consistency monitor (docs/estimators.md, "Honest status")
 
 inputs:                       # roadest_can/gateway/inputs.py
   signal_map: null            # another vehicle's DBC: see configs/signal_maps/
