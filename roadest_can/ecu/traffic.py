@@ -39,6 +39,9 @@ class TrafficConfig:
     truth_rate_hz: float = field(default_factory=_sim_truth_rate_hz)
     start_time_s: float = 0.0  #: timestamp of t = 0 (logs); real time adds the wall clock
     channel: str = "vcan0"
+    #: the WheelTorque signal reads this times the plant's torque (a miscalibrated sensor;
+    #: ``scripts/calibration_sweep.py``), 1: exact
+    torque_scale: float = 1.0
 
 
 class _Stream:
@@ -93,7 +96,7 @@ def generate(
         u = scenario.torque_at(t)
         theta = scenario.theta_at(t)
         if torque.due(t, tol):
-            msg = encoder.wheel_torque(stamp, u)
+            msg = encoder.wheel_torque(stamp, u * traffic.torque_scale)
             data = injector.apply(wheel_torque_id, msg.data)
             if data is not None:
                 yield _frame(stamp, wheel_torque_id, data, chan)

@@ -32,6 +32,7 @@ from roadest_can.errors import ConfigError
 from roadest_can.estimators.augmented_ekf import AugmentedEkf
 from roadest_can.estimators.base import Estimator
 from roadest_can.estimators.change_ekf import ChangeEkf
+from roadest_can.estimators.consistency import ConsistencyMonitor
 from roadest_can.estimators.ki_table import load_ki_table
 from roadest_can.estimators.passivity import PassivityObserver
 from roadest_can.estimators.pi_ekf import PiEkf
@@ -161,6 +162,23 @@ class ChangeEkfGains:
 
 
 @dataclass(frozen=True)
+class ConsistencyChecks:
+    """Honesty of ``pi_ekf`` and ``change_ekf``: the chi-square gate of a wheel-speed innovation
+    (:mod:`roadest_can.estimators.innovation`) and the consistency monitor of the gateway
+    (:mod:`roadest_can.estimators.consistency`); equations in ``docs/estimators.md``."""
+
+    gate_nis: float = (
+        30.0  #: NIS above which a wheel speed is rejected (chi-square 1 dof; inf: off)
+    )
+    gate_max_s: float = 0.05  #: s of consecutive rejections after which samples pass again
+    window_s: float = 1.0  #: s, exponential window of the monitor's NIS and innovation mean
+    nis_limit: float = 3.0  #: time-averaged NIS above which the status is DEGRADED
+    bias_limit: float = 50.0  #: chi-square(1) level of the innovation-mean test (DEGRADED above)
+    hold_s: float = 5.0  #: s the status stays DEGRADED after a check last failed
+    limit_margin: float = 0.01  #: theta within this fraction of a range bound rests on it
+
+
+@dataclass(frozen=True)
 class EstimatorConfig:
     """All estimator settings; see ``docs/estimators.md`` for what each one does."""
 
@@ -180,6 +198,7 @@ class EstimatorConfig:
     adaptive_ekf: AdaptiveEkfGains = field(default_factory=AdaptiveEkfGains)
     passivity: PassivityGains = field(default_factory=PassivityGains)
     change: ChangeEkfGains = field(default_factory=ChangeEkfGains)
+    consistency: ConsistencyChecks = field(default_factory=ConsistencyChecks)
 
     def __post_init__(self) -> None:
         _require(SOURCE, (
@@ -205,6 +224,15 @@ class EstimatorConfig:
             )
         if not lo <= self.theta0 <= hi:
             raise ConfigError(SOURCE, "theta0", f"{self.theta0} outside theta_bounds")
+        checks = self.consistency
+        for key in ("gate_nis", "window_s", "nis_limit", "bias_limit"):
+            if not getattr(checks, key) > 0:  # inf allowed: that check off
+                raise ConfigError(SOURCE, f"consistency.{key}", "must be > 0")
+        for key in ("gate_max_s", "hold_s"):
+            if not (getattr(checks, key) >= 0 and math.isfinite(getattr(checks, key))):
+                raise ConfigError(SOURCE, f"consistency.{key}", "must be a finite number >= 0")
+        if not 0.0 <= checks.limit_margin < 0.5:
+            raise ConfigError(SOURCE, "consistency.limit_margin", "must be in [0, 0.5)")
 
     @classmethod
     def from_mapping(
@@ -287,6 +315,32 @@ def register(kind: EstimatorKind) -> Callable[[Factory], Factory]:
     return add
 
 
+def make_monitor(config: EstimatorConfig, theta_bounds: tuple[float, float]) -> ConsistencyMonitor:
+    """The gateway's consistency monitor for an estimator clamped to ``theta_bounds``."""
+    c = config.consistency
+    return ConsistencyMonitor(
+        theta_bounds, window_s=c.window_s, nis_limit=c.nis_limit, bias_limit=c.bias_limit,
+        hold_s=c.hold_s, limit_margin=c.limit_margin, gate_nis=c.gate_nis,
+    )  # fmt: skip
+
+
+def physical_theta_bounds(
+    config: EstimatorConfig, theta_range: tuple[float, float] | None, source: object = SOURCE
+) -> EstimatorConfig:
+    """``config`` with theta clamped to the vehicle profile's physical ``theta_range`` as well:
+    the intersection of ``theta_bounds`` and that range (ConfigError if they do not overlap)."""
+    if theta_range is None:
+        return config
+    lo = max(config.theta_bounds[0], theta_range[0])
+    hi = min(config.theta_bounds[1], theta_range[1])
+    if not lo < hi:
+        raise ConfigError(source, "theta_bounds",
+                          f"{config.theta_bounds} does not overlap the vehicle's theta_range "
+                          f"{theta_range}")  # fmt: skip
+    theta0 = min(max(config.theta0, lo), hi)
+    return dataclasses.replace(config, theta_bounds=(lo, hi), theta0=theta0)
+
+
 def make_estimator(config: EstimatorConfig, params: VehicleParams) -> Estimator:
     """The estimator selected by ``config.kind``, with its settings."""
     return FACTORIES[config.kind](config, params)
@@ -318,9 +372,13 @@ def _ekf_common(c: EstimatorConfig) -> dict[str, Any]:
 @register(EstimatorKind.PI_EKF)
 def _pi_ekf(c: EstimatorConfig, params: VehicleParams) -> Estimator:
     g = c.pi_ekf
+    # eq. (19) literally ("paper") is the paper's filter, gate included: none (its fixed sign
+    # diverges under traction, and the paper's figures show that divergence as it was)
+    gate_nis = math.inf if g.sensitivity is Sensitivity.PAPER else c.consistency.gate_nis
     return PiEkf(
         params, k_i=c.resolved_k_i(), sensitivity=g.sensitivity.value, paper_sign=g.paper_sign,
-        sensitivity_knee=g.sensitivity_knee, q_theta=g.q_theta, **_ekf_common(c),
+        sensitivity_knee=g.sensitivity_knee, q_theta=g.q_theta, gate_nis=gate_nis,
+        gate_max_s=c.consistency.gate_max_s, **_ekf_common(c),
     )  # fmt: skip
 
 
@@ -355,5 +413,6 @@ def _change_ekf(c: EstimatorConfig, params: VehicleParams) -> Estimator:
     return ChangeEkf(
         params, q_theta=g.q_theta, p_theta0=g.p_theta0, cusum_drift=g.cusum_drift,
         cusum_threshold=g.cusum_threshold, jump_variance=g.jump_variance,
-        p_theta_max=g.p_theta_max, noise_window_s=g.noise_window_s, **_ekf_common(c),
+        p_theta_max=g.p_theta_max, noise_window_s=g.noise_window_s,
+        gate_nis=c.consistency.gate_nis, gate_max_s=c.consistency.gate_max_s, **_ekf_common(c),
     )  # fmt: skip

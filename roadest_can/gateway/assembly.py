@@ -5,13 +5,19 @@ from __future__ import annotations
 from pathlib import Path
 
 from roadest_can.errors import ConfigError
-from roadest_can.estimators.config import EstimatorConfig, make_estimator
+from roadest_can.estimators.config import (
+    EstimatorConfig,
+    make_estimator,
+    make_monitor,
+    physical_theta_bounds,
+)
 from roadest_can.gateway.config import GatewayConfig
 from roadest_can.gateway.core import GatewayCore
 from roadest_can.gateway.inputs import build_gate, resolve_signal_map
 from roadest_can.gateway.vehicle_core import VehicleCore
 from roadest_can.physics.params import VehicleParams, load_vehicle_params
 from roadest_can.protocol.signal_map import VehicleSignalMap
+from roadest_can.resources import config_path
 from roadest_can.typed_config import load_yaml
 from roadest_can.vehicle.profile import (
     VehicleProfile,
@@ -45,6 +51,20 @@ def one_wheel_params(vehicle: str | None) -> VehicleParams:
     return load_vehicle_params(path)
 
 
+def one_wheel_theta_range(vehicle: str | None) -> tuple[float, float] | None:
+    """The physical theta range of the one-wheel model: the profile's ``theta_range`` (the
+    default ``configs/vehicle.yaml``, named or not, is the ``paper_wheel`` profile's wheel),
+    None for a one-wheel parameter YAML of another rig (then ``estimator.theta_bounds`` alone)."""
+    default = config_path("vehicle.yaml")
+    if vehicle is None or (Path(vehicle).exists() and Path(vehicle).samefile(default)):
+        return load_vehicle_profile("paper_wheel").theta_range
+    path = vehicle_profile_path(vehicle)
+    mapping = load_yaml(path)
+    if isinstance(mapping, dict) and "mass_kg" in mapping:
+        return profile_from_mapping(mapping, path).theta_range
+    return None
+
+
 def build_core(config: GatewayConfig) -> GatewayCore | VehicleCore:
     """Vehicle parameters, estimator, input gate and encoder, all validated (ConfigError).
 
@@ -62,9 +82,15 @@ def build_core(config: GatewayConfig) -> GatewayCore | VehicleCore:
             "vehicle_ekf needs a vehicle signal map (inputs.signal_map)",
         )
     params = one_wheel_params(vehicle)
-    estimator = make_estimator(config.estimator, params)
+    source = f"{config.source}: estimator"
+    estimator_config = physical_theta_bounds(
+        config.estimator, one_wheel_theta_range(vehicle), source
+    )
+    estimator = make_estimator(estimator_config, params)
+    bounds = estimator_config.theta_bounds
+    monitor = make_monitor(estimator_config, (bounds[0], bounds[1]))
     gate = build_gate(config.inputs, config.source)
-    return GatewayCore(gate, estimator, params, config.outputs)
+    return GatewayCore(gate, estimator, params, config.outputs, monitor=monitor)
 
 
 def _build_vehicle_core(
