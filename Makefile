@@ -35,6 +35,7 @@ $(COMPILED): $(STAMP) $(SOURCES)
 	  find roadest_can -name '*.so' -delete; rm -f roadest_can/_compiled_sources.json; \
 	else \
 	  echo "compiling the hot path with mypyc (about 30 s)"; \
+	  find roadest_can -name '*.so' -delete; \
 	  ROADEST_CAN_COMPILE=$(COMPILE_MODE) $(PY) setup.py --quiet build_ext --inplace \
 	    > $(VENV)/compile.log 2>&1 || { cat $(VENV)/compile.log; exit 1; }; \
 	fi

@@ -1,8 +1,8 @@
 """The peers: the PI-EKF's equations run through filterpy's ExtendedKalmanFilter and plain numpy.
 
 Both take their settings from a built :class:`~roadest_can.estimators.pi_ekf.PiEkf` and run the
-same model (``roadest_can.physics.lugre.linearise``: f and its analytic Jacobians) with the same
-discretisation (``roadest_can.estimators.discretise``: substeps of at most ``max_substep_s``,
+same model (``roadest_can.kernels.lugre.linearise``: f and its analytic Jacobians) with the same
+discretisation (``roadest_can.kernels.propagate``: substeps of at most ``max_substep_s``,
 shortened for stiffness, second-order Taylor step and transition, brake lock), the same Joseph
 form update and the same integral term (19). What differs is only how the matrix algebra is
 done: numpy arrays (:class:`NumpyPiEkf`) or filterpy's ``predict()``/``update()`` with ``F``,
@@ -18,9 +18,9 @@ import math
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
 
-from roadest_can.estimators.discretise import STIFF_LIMIT
 from roadest_can.estimators.pi_ekf import PAPER_SAMPLE_S, PiEkf
-from roadest_can.physics.lugre import linearise
+from roadest_can.kernels.lugre import LugreConstants, linearise
+from roadest_can.kernels.propagate import STIFF_LIMIT
 
 _H = np.array([[0.0, 1.0, 0.0]])
 _I3 = np.eye(3)
@@ -34,6 +34,7 @@ class NumpyPiEkf:
     def __init__(self, like: PiEkf) -> None:
         self.ref = like
         self.params = like.params
+        self.model = LugreConstants(like.params)  # bound once, as the product does
         self.q_c = np.diag(like.q_c)
         self.R = np.array([[like.noise_variance]])
         self.reset(0.0, 0.0)
@@ -105,12 +106,12 @@ class NumpyPiEkf:
         self._advance(t_s, t_s - self.t)
 
     def _advance(self, t_s: float, dt: float) -> None:
-        p, u, theta, ref = self.params, self.u, self.theta, self.ref
+        model, u, theta, ref = self.model, self.u, self.theta, self.ref
         x = self._state()
         remaining = dt
         while remaining > 0.0:
             v, w, z = float(x[0, 0]), float(x[1, 0]), float(x[2, 0])
-            lin = linearise(v, w, z, u, theta, p)
+            lin = linearise(v, w, z, u, theta, model)
             A = np.array(lin.dfdx)
             f = np.array(lin.f)
             G = np.array(lin.dfdtheta)

@@ -19,32 +19,37 @@ import shutil
 import sys
 from pathlib import Path
 
-#: modules compiled by mypyc (dotted names; setup.py turns them into paths)
-COMPILED_MODULES: tuple[str, ...] = (
+#: the numeric kernels: the LuGre model, the substep propagation, the Joseph update, the frame
+#: unpacker and the candump line parser (roadest_can/kernels/)
+KERNEL_MODULES: tuple[str, ...] = (
+    "roadest_can.kernels.lugre",
+    "roadest_can.kernels.propagate",
+    "roadest_can.kernels.covariance",
+    "roadest_can.kernels.unpack",
+    "roadest_can.kernels.candump",
+)
+
+#: the per-frame path around the kernels, compiled too: interpreted it costs the replay target
+#: (docs/performance.md, "What is compiled and why")
+PER_FRAME_MODULES: tuple[str, ...] = (
     "roadest_can.frame",
-    "roadest_can.canlog",
     "roadest_can.replay",
-    "roadest_can.physics.params",
-    "roadest_can.physics.lugre",
     "roadest_can.estimators.base",
-    "roadest_can.estimators.discretise",
     "roadest_can.estimators.pi_ekf",
     "roadest_can.estimators.change_ekf",
     "roadest_can.estimators.passivity",
     "roadest_can.protocol.checksum",
-    "roadest_can.protocol.ratelimit",
     "roadest_can.protocol.counter",
     "roadest_can.protocol.freshness",
     "roadest_can.protocol.e2e",
-    "roadest_can.protocol.unpack",
     "roadest_can.protocol.gate",
     "roadest_can.protocol.codec",
     "roadest_can.gateway.inputs",
     "roadest_can.gateway.core",
-    "roadest_can.gateway.scheduler",
-    "roadest_can.gateway.buslink",
-    "roadest_can.gateway.daemon",
 )
+
+#: modules compiled by mypyc (dotted names; setup.py turns them into paths)
+COMPILED_MODULES: tuple[str, ...] = KERNEL_MODULES + PER_FRAME_MODULES
 
 #: written by setup.py next to this module when it compiles: {module: sha256 of its source}
 MANIFEST = "_compiled_sources.json"

@@ -50,7 +50,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from roadest_can.errors import InvalidInputError
-from roadest_can.physics import lugre
+from roadest_can.kernels import lugre
 from roadest_can.physics.params import VehicleParams
 from roadest_can.vehicle.profile import GRAVITY_M_S2, Axle, VehicleProfile, Wheel
 
@@ -166,7 +166,7 @@ class CarPlant:
         p = self.p
         f = [0.0] * N_WHEELS
         for i in range(N_WHEELS):
-            f[i] = lugre.derivatives(v, omega[i], z[i], 0.0, theta[i], p.tyre[i])[0]
+            f[i] = lugre.derivatives(v, omega[i], z[i], 0.0, theta[i], self._tyre_k[i])[0]
         rolling, drag = self.resistances(v)
         fn, total = self._loads(f, rolling + drag)
         resist = rolling + drag + self._grade_n
@@ -216,15 +216,13 @@ class CarPlant:
         f = [0.0] * N_WHEELS
         fw = [0.0] * N_WHEELS  # -r_i fw_i (the wheel row per unit load)
         zd = [0.0] * N_WHEELS
-        lin: list[lugre.Flat16] = []
+        lin: list[lugre.Linearisation] = []
         for i in range(N_WHEELS):
             w, z = y[1 + i], y[5 + i]
-            if jac:  # lugre.linearise, flat (bit-identical, without the named tuples)
-                lz = lugre.linearise_flat(v, w, z, 0.0, theta[i], self._tyre_k[i])
+            lz = lugre.linearise(v, w, z, 0.0, theta[i], self._tyre_k[i])
+            if jac:
                 lin.append(lz)
-                f[i], fw[i], zd[i] = lz[0], lz[1], lz[2]
-            else:
-                f[i], fw[i], zd[i] = lugre.derivatives(v, w, z, 0.0, theta[i], p.tyre[i])
+            f[i], fw[i], zd[i] = lz.f0, lz.f1, lz.f2
         rolling, drag = self.resistances(v)
         fn, total = self._loads(f, rolling + drag)
         resist = rolling + drag + self._grade_n
@@ -247,7 +245,7 @@ class CarPlant:
         d00 = -dres * inv_m
         rows: list[tuple[float, ...]] = []
         for i in range(N_WHEELS):
-            a00, a01, a02, a10, a11, a12, a20, a21, a22 = lin[i][3:12]
+            (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = lin[i].dfdx
             d00 += fn[i] * a00 * inv_m
             if self.locked[i]:
                 jw = (0.0, 0.0, 0.0)
@@ -361,12 +359,11 @@ class CarPlant:
         """Release a locked wheel once the torques on it other than the brake exceed it."""
         if not any(self.locked):
             return
-        p = self.p
         forces = self.forces(self.v, self.omega, self.z, theta)
         for i in range(N_WHEELS):
             if not self.locked[i]:
                 continue
-            fw = lugre.derivatives(self.v, 0.0, self.z[i], 0.0, theta[i], p.tyre[i])[1]
+            fw = lugre.derivatives(self.v, 0.0, self.z[i], 0.0, theta[i], self._tyre_k[i])[1]
             torque = drive_nm[i] + forces.normal_load_n[i] * fw  # fw is -r F_w per unit load
             if abs(torque) > brake_nm[i]:
                 self.locked[i] = False

@@ -4,13 +4,13 @@
 augmented Jacobian is ``[[A, G], [0, 0]]`` (``G = df/dtheta``), so over a Taylor-2 substep its
 transition matrix is ``[[Phi, Gamma], [0, 1]]`` with ``Phi = I + hA + h^2/2 A^2`` and
 ``Gamma = (hI + h^2/2 A) G``, the same discretisation (and stiffness-limited substeps) as
-:mod:`roadest_can.estimators.discretise`. The gain on theta is the Kalman gain
+:mod:`roadest_can.kernels.propagate`. The gain on theta is the Kalman gain
 ``P_theta,omega / S``: its sign follows the sensitivity by construction and it vanishes where theta
 does not affect omega, so no special handling is needed for traction; at standstill ``P_theta``
 grows by ``q_theta`` and the confidence drops. ``observable`` reports whether
 ``|d omega'/d theta|`` is above the configured threshold; below it the theta row of the gain is
 set to zero (a Schmidt-Kalman "consider" update) so that theta is held instead of wandering.
-A brake torque holds a stopped wheel (brake lock, as in :mod:`roadest_can.estimators.discretise`):
+A brake torque holds a stopped wheel (brake lock, as in :mod:`roadest_can.kernels.propagate`):
 omega is held at 0 and not observable.
 Numpy 4x4 algebra: this baseline is not on the benchmarked hot path.
 """
@@ -25,8 +25,8 @@ import numpy as np
 
 from roadest_can.errors import InvalidInputError
 from roadest_can.estimators.base import check_kind, finite, reset_values, snapshot_field, step_to
-from roadest_can.estimators.discretise import STIFF_LIMIT
-from roadest_can.physics.lugre import linearise
+from roadest_can.kernels.lugre import LugreConstants, linearise
+from roadest_can.kernels.propagate import STIFF_LIMIT
 from roadest_can.physics.params import VehicleParams
 
 logger = logging.getLogger(__name__)
@@ -55,6 +55,7 @@ class AugmentedEkf:
         reset_hold_s: float = 0.3,
     ) -> None:
         self.params = params
+        self._model = LugreConstants(params)
         self.noise_variance = noise_variance  #: R, (rad/s)^2
         self.q = np.diag([*q_c, q_theta])  #: continuous process noise density of x_a
         self.p0 = np.diag([*p0, p_theta0])
@@ -126,14 +127,14 @@ class AugmentedEkf:
     def _advance(self, t: float, dt: float) -> None:
         v, w, z, th = self._xa.tolist()
         P = self._Pa
-        u, p = self._u, self.params
+        u, model = self._u, self._model
         remaining = dt
         while remaining > 0.0:
-            lin = linearise(v, w, z, u, th, p)
+            lin = linearise(v, w, z, u, th, model)
             A = np.array(lin.dfdx)
             G = np.array(lin.dfdtheta)
             f = np.array(lin.f)
-            if u < 0.0 and w <= 0.0 and f[1] <= 0.0:  # brake lock (discretise module doc)
+            if u < 0.0 and w <= 0.0 and f[1] <= 0.0:  # brake lock (kernels.propagate module doc)
                 w = 0.0
                 A[1, :] = 0.0
                 G[1] = f[1] = 0.0

@@ -2,7 +2,7 @@
 
 State ``(v, omega, z, theta)`` with theta a random walk of small density ``q_theta`` (smooth and
 quiet while the road stays the same), propagated with
-:func:`roadest_can.estimators.discretise.propagate_augmented` (plain floats, the hot path). The
+:func:`roadest_can.kernels.propagate.propagate_augmented` (plain floats, the hot path). The
 theta gain is the Kalman gain ``P_theta,omega / S``: its sign follows the slip by construction, it
 accounts for the measurement rate and for the noise (fewer or noisier samples, smaller gain), and
 it vanishes where theta does not act on omega.
@@ -51,12 +51,15 @@ from roadest_can.estimators.base import (
     snapshot_field,
     step_inputs,
 )
-from roadest_can.estimators.discretise import (
-    Sym4,
+from roadest_can.kernels.covariance import (
     is_covariance4,
     joseph_omega_update4,
-    propagate_augmented,
     sym4_to_rows,
+)
+from roadest_can.kernels.lugre import LugreConstants
+from roadest_can.kernels.propagate import (
+    Sym4,
+    propagate_augmented,
 )
 from roadest_can.physics.params import VehicleParams
 
@@ -96,6 +99,7 @@ class ChangeEkf:
         reset_hold_s: float = 0.3,
     ) -> None:
         self.params = params
+        self._model = LugreConstants(params)  # the LuGre model's constants, bound once
         self.noise_variance = noise_variance  #: configured R, (rad/s)^2 (initial value)
         self.q_c = q_c  #: continuous process noise density (v, omega, z)
         self.q_theta = q_theta  #: 1/s, random-walk density of theta between changes
@@ -203,7 +207,7 @@ class ChangeEkf:
         # variance would let the noise drag theta along the unidentifiable direction
         q_theta = self.q_theta if self._P[9] < self._p_theta_cap else 0.0
         x, P, g1 = propagate_augmented(
-            self._x, self._P, self._u, self._theta, dt, self.q_c, q_theta, self.params,
+            self._x, self._P, self._u, self._theta, dt, self.q_c, q_theta, self._model,
             self.max_substep_s,
         )  # fmt: skip
         self._t = t

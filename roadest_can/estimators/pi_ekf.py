@@ -1,7 +1,7 @@
 """PI-EKF of Matusko, Petrovic & Peric (2003), eq. (12)-(19), with a sign-correct integral term.
 
 EKF on ``x = (v, omega, z)`` with ``theta`` a known parameter of ``f`` and ``h(x) = omega``
-(``H = [0, 1, 0]``), discretised as in :mod:`roadest_can.estimators.discretise`. The measurement
+(``H = [0, 1, 0]``), discretised as in :mod:`roadest_can.kernels.propagate`. The measurement
 update (12)-(14) has a scalar innovation variance ``S = P11 + R``, so there is no matrix inverse;
 the covariance update is the Joseph form (symmetric and PSD for any gain, eq. (14) is not).
 
@@ -39,7 +39,7 @@ augmented EKF does the same. What keeps the augmented EKF out of it is theta's v
 covariance: a state with large slip is one where theta matters, so it is uncertain there. So until
 ``reset_hold_s`` after a reset the filter carries the joint covariance of ``(x, theta)``
 (a Schmidt "consider" filter: theta keeps the gain of eq. (19), propagated as in
-:func:`~roadest_can.estimators.discretise.propagate_augmented`, Joseph update with the full
+:func:`~roadest_can.kernels.propagate.propagate_augmented`, Joseph update with the full
 gain). At the end of the hold it conditions on theta: ``P <- P_xx - c c^T / p_theta`` (the Schur
 complement, the covariance given theta) and ``psi``'s sensitivity ``W <- c / p_theta`` (the
 regression of ``x`` on theta), and goes on as above. After the hold theta is left out of the
@@ -63,17 +63,20 @@ from roadest_can.estimators.base import (
     snapshot_field,
     step_inputs,
 )
-from roadest_can.estimators.discretise import (
-    Sym3,
-    Sym4,
-    Vec3,
+from roadest_can.kernels.covariance import (
     is_covariance,
     is_covariance4,
     joseph_omega_update3,
     joseph_omega_update4,
+    sym_to_rows,
+)
+from roadest_can.kernels.lugre import LugreConstants
+from roadest_can.kernels.propagate import (
+    Sym3,
+    Sym4,
+    Vec3,
     propagate,
     propagate_augmented,
-    sym_to_rows,
 )
 from roadest_can.physics.params import VehicleParams
 
@@ -108,6 +111,7 @@ class PiEkf:
         reset_hold_s: float = 0.3,
     ) -> None:
         self.params = params
+        self._model = LugreConstants(params)  # the LuGre model's constants, bound once
         self.noise_variance = noise_variance  #: R, (rad/s)^2
         self.k_i = k_i  #: integral gain per 1 ms sample, theta per rad/s
         self.q_c = q_c  #: continuous process noise density (v, omega, z)
@@ -178,7 +182,7 @@ class PiEkf:
         P = joseph_omega_update3(self._P, S, (k0, k1, k2))
         w_post = w + k1 * e
         if self._u < 0.0 and w_post < 0.0:
-            w_post = 0.0  # a brake cannot turn the wheel backwards (discretise: brake lock)
+            w_post = 0.0  # a brake cannot turn the wheel backwards (kernels.propagate: brake lock)
         x = (v + k0 * e, w_post, z + k2 * e)
         psi = s1  # d omega_prior / d theta
         gain = self._integral_gain(t)
@@ -232,7 +236,7 @@ class PiEkf:
         P: Sym4 = joseph_omega_update4(P_prior, S, (k0, k1, k2, k3))
         w_post = w + k1 * e
         if self._u < 0.0 and w_post < 0.0:
-            w_post = 0.0  # a brake cannot turn the wheel backwards (discretise: brake lock)
+            w_post = 0.0  # a brake cannot turn the wheel backwards (kernels.propagate: brake lock)
         x = (v + k0 * e, w_post, z + k2 * e)
         lo, hi = self.theta_bounds
         theta = min(max(self._theta + k3 * e, lo), hi)
@@ -278,7 +282,7 @@ class PiEkf:
         if self._c is not None:
             x, P4, g1 = propagate_augmented(
                 self._x, self._joint(), self._u, self._theta, dt, self.q_c, self.q_theta,
-                self.params, self.max_substep_s,
+                self._model, self.max_substep_s,
             )  # fmt: skip
             self._t = t
             if not (is_covariance4(P4) and all_finite(x)):
@@ -288,7 +292,7 @@ class PiEkf:
             self._set_joint(P4)
             return
         x, P, W, G = propagate(
-            self._x, self._P, self._W, self._u, self._theta, dt, self.q_c, self.params,
+            self._x, self._P, self._W, self._u, self._theta, dt, self.q_c, self._model,
             self.max_substep_s,
         )  # fmt: skip
         self._t = t

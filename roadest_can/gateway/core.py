@@ -33,7 +33,7 @@ from roadest_can.errors import InvalidInputError
 from roadest_can.estimators.base import Estimator
 from roadest_can.frame import Frame
 from roadest_can.gateway.config import OutputConfig
-from roadest_can.physics import lugre
+from roadest_can.kernels.lugre import LugreConstants, linearise
 from roadest_can.physics.params import VehicleParams
 from roadest_can.pickling import reduce_dataclass
 from roadest_can.protocol.codec import Encoder
@@ -212,6 +212,7 @@ class GatewayCore:
         self.gate = gate
         self.estimator = estimator
         self.params = params
+        self._tyre = LugreConstants(params)  # the tyre-force read-out's model
         self.outputs = outputs
         self.encoder = encoder or Encoder()
         self._pending: list[InputSample] = []
@@ -422,7 +423,7 @@ class GatewayCore:
             # re-converging after an outage: the theta of before it is published (and the status
             # says CONVERGING) until the restarted filter's own covariance says it has converged
             theta = held if self._settling and held is not None else est.theta
-            force = lugre.tyre_force(v, omega, z, theta, p)
+            force = linearise(v, omega, z, 0.0, theta, self._tyre).force_n
             theta_std, innovation = est.theta_std, est.innovation
         else:
             omega = self._omega_rad_s if self._omega_rad_s is not None else 0.0

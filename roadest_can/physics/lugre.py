@@ -22,28 +22,24 @@ slope that goes continuously from -1 to 1 over a band of a few ``eps`` around ze
 smoothed value is then smooth as well, because its argument never reaches 0 (it is at least
 ``eps``). Plant and estimators use the same ``f`` so the smoothing is not a model error.
 
-Everything here is scalar Python float arithmetic: on 3-element states it is several times faster
-than numpy, and it is the estimator's hot path.
+The model is computed in one place, :mod:`roadest_can.kernels.lugre` (compiled, bound to a
+:class:`~roadest_can.kernels.lugre.LugreConstants` once per parameter set); the functions here
+take a :class:`VehicleParams` and are for callers off the hot path (tests, tooling, the plant's
+occasional force read-out).
 """
 
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
 
+from roadest_can.kernels import lugre as kernel
+from roadest_can.kernels.lugre import Linearisation, LugreConstants, Mat3, Vec3
 from roadest_can.physics.params import VehicleParams
 
-Vec3 = tuple[float, float, float]
-Mat3 = tuple[Vec3, Vec3, Vec3]
-
-
-class Linearisation(NamedTuple):
-    """``f`` with its analytic Jacobians at one point."""
-
-    f: Vec3  #: (v', omega', z')
-    dfdx: Mat3  #: rows d f_i / d (v, omega, z)
-    dfdtheta: Vec3  #: d f_i / d theta
-    force_n: float  #: tyre force F [N]
+__all__ = [
+    "Linearisation", "LugreConstants", "Mat3", "Vec3", "derivatives", "linearise", "slip_speed",
+    "steady_state_force", "stribeck", "tyre_force",
+]  # fmt: skip
 
 
 def slip_speed(v: float, omega: float, p: VehicleParams) -> float:
@@ -57,144 +53,21 @@ def stribeck(vr: float, p: VehicleParams) -> float:
     return p.mu_c + (p.mu_s - p.mu_c) * math.exp(-math.sqrt(a / p.v_s))
 
 
-def derivatives(v: float, omega: float, z: float, u: float, theta: float, p: VehicleParams) -> Vec3:
-    """``f(x, u, theta)``: (v', omega', z')."""
-    vr = p.r * omega - v
-    a = math.sqrt(vr * vr + p.abs_eps_m_s * p.abs_eps_m_s)
-    w = math.sqrt(omega * omega + p.abs_eps_rad_s * p.abs_eps_rad_s)
-    g = p.mu_c + (p.mu_s - p.mu_c) * math.exp(-math.sqrt(a / p.v_s))
-    c = theta * p.sigma0 * a / g + p.kappa * p.r * w / p.L
-    zdot = vr - c * z
-    f_bristle = p.Fn * (p.sigma0 * z + p.sigma1 * zdot)
-    f_viscous = p.Fn * p.sigma2 * vr
-    force = f_bristle + f_viscous
-    wheel_force = force if p.sigma2_in_wheel_row else f_bristle
-    return (force / p.m, (u - p.r * wheel_force - p.sigma_omega * omega) / p.J, zdot)
-
-
-def tyre_force(v: float, omega: float, z: float, theta: float, p: VehicleParams) -> float:
-    """Tyre force ``F`` of eq. (3) [N]; positive drives the car forward."""
-    return derivatives(v, omega, z, 0.0, theta, p)[0] * p.m
-
-
-class LugreConstants:
-    """The parameter products :func:`linearise_flat` needs, bound once (attribute lookups on
-    :class:`VehicleParams` are a large part of the hot path). Each is the product the written-out
-    formula of :func:`linearise` forms first, in the same order, so the results are bit-identical
-    (no reciprocals: ``x / m`` is not ``x * (1/m)``)."""
-
-    __slots__ = (
-        "r", "neg_r", "ev2", "ew2", "v_s", "two_v_s", "mu_c", "dmu", "s0", "neg_s0", "s1",
-        "kr", "neg_kr", "L", "fn", "fn_s1", "fn_s2", "fn_s2_r", "m", "j", "sw", "s2_wheel",
-    )  # fmt: skip
-
-    def __init__(self, p: VehicleParams) -> None:
-        self.r = p.r
-        self.neg_r = -p.r
-        self.ev2 = p.abs_eps_m_s * p.abs_eps_m_s
-        self.ew2 = p.abs_eps_rad_s * p.abs_eps_rad_s
-        self.v_s = p.v_s
-        self.two_v_s = 2.0 * p.v_s
-        self.mu_c = p.mu_c
-        self.dmu = p.mu_s - p.mu_c
-        self.s0 = p.sigma0
-        self.neg_s0 = -p.sigma0
-        self.s1 = p.sigma1
-        self.kr = p.kappa * p.r
-        self.neg_kr = -p.kappa * p.r
-        self.L = p.L
-        self.fn = p.Fn
-        self.fn_s1 = p.Fn * p.sigma1
-        self.fn_s2 = p.Fn * p.sigma2
-        self.fn_s2_r = p.Fn * p.sigma2 * p.r
-        self.m = p.m
-        self.j = p.J
-        self.sw = p.sigma_omega
-        self.s2_wheel = p.sigma2_in_wheel_row
-
-
-#: id(params) -> (params, constants); holding ``params`` keeps its id from being reused
-_CONSTANTS: dict[int, tuple[VehicleParams, LugreConstants]] = {}
-
-
-def constants(p: VehicleParams) -> LugreConstants:
-    """The :class:`LugreConstants` of ``p``, built once per parameter object."""
-    entry = _CONSTANTS.get(id(p))
-    if entry is not None and entry[0] is p:
-        return entry[1]
-    if len(_CONSTANTS) >= 32:  # bounded: tests and tuning build many parameter sets
-        _CONSTANTS.clear()
-    k = LugreConstants(p)
-    _CONSTANTS[id(p)] = (p, k)
-    return k
-
-
-#: (f0, f1, f2, a00, a01, a02, a10, a11, a12, a20, a21, a22, g0, g1, g2, force_n)
-Flat16 = tuple[
-    float, float, float, float, float, float, float, float,
-    float, float, float, float, float, float, float, float,
-]  # fmt: skip
-
-
-def linearise_flat(
-    v: float, omega: float, z: float, u: float, theta: float, k: LugreConstants
-) -> Flat16:
-    """:func:`linearise` as one flat tuple ``(f, df/dx by rows, df/dtheta, F)`` (the hot path)."""
-    vr = k.r * omega - v
-    a = math.sqrt(vr * vr + k.ev2)
-    da = vr / a  # d|v_r|/dv_r
-    w = math.sqrt(omega * omega + k.ew2)
-    dw = omega / w  # d|omega|/domega
-    s = math.sqrt(a / k.v_s)
-    e = k.dmu * math.exp(-s)
-    g = k.mu_c + e
-    dg = -e * da / (k.two_v_s * s)  # dg/dv_r
-    ratio = a / g
-    dratio = (da * g - a * dg) / (g * g)  # d(|v_r|/g)/dv_r
-    theta_s0 = theta * k.s0
-    L = k.L
-    c = theta_s0 * ratio + k.kr * w / L
-    zdot = vr - c * z
-    # partial derivatives of z' with respect to v_r, omega (beyond v_r), z and theta
-    dzd_vr = 1.0 - theta_s0 * dratio * z
-    dzd_w = k.neg_kr * dw * z / L
-    dzd_z = -c
-    dzd_theta = k.neg_s0 * ratio * z
-    dz_dv = -dzd_vr
-    dz_domega = k.r * dzd_vr + dzd_w
-
-    fn, fn_s1 = k.fn, k.fn_s1
-    f_bristle = fn * (k.s0 * z + k.s1 * zdot)
-    force = f_bristle + k.fn_s2 * vr
-    # dF/d(v, omega, z) and dF/dtheta
-    db_dv, db_dw, db_dz = fn_s1 * dz_dv, fn_s1 * dz_domega, fn * (k.s0 + k.s1 * dzd_z)
-    df_dv, df_dw = db_dv - k.fn_s2, db_dw + k.fn_s2_r
-    df_dtheta = fn_s1 * dzd_theta
-    if k.s2_wheel:
-        wheel_force, dw_dv, dw_dw = force, df_dv, df_dw
-    else:
-        wheel_force, dw_dv, dw_dw = f_bristle, db_dv, db_dw
-    m, j, neg_r = k.m, k.j, k.neg_r
-    return (
-        force / m, (u - k.r * wheel_force - k.sw * omega) / j, zdot,
-        df_dv / m, df_dw / m, db_dz / m,
-        neg_r * dw_dv / j, (neg_r * dw_dw - k.sw) / j, neg_r * db_dz / j,
-        dz_dv, dz_domega, dzd_z,
-        df_dtheta / m, neg_r * df_dtheta / j, dzd_theta,
-        force,
-    )  # fmt: skip
-
-
 def linearise(
     v: float, omega: float, z: float, u: float, theta: float, p: VehicleParams
 ) -> Linearisation:
     """``f`` and its analytic Jacobians ``df/dx`` (3x3) and ``df/dtheta`` (3)."""
-    f0, f1, f2, a00, a01, a02, a10, a11, a12, a20, a21, a22, g0, g1, g2, force = linearise_flat(
-        v, omega, z, u, theta, constants(p)
-    )
-    return Linearisation(
-        (f0, f1, f2), ((a00, a01, a02), (a10, a11, a12), (a20, a21, a22)), (g0, g1, g2), force
-    )
+    return kernel.linearise(v, omega, z, u, theta, LugreConstants(p))
+
+
+def derivatives(v: float, omega: float, z: float, u: float, theta: float, p: VehicleParams) -> Vec3:
+    """``f(x, u, theta)``: (v', omega', z')."""
+    return kernel.derivatives(v, omega, z, u, theta, LugreConstants(p))
+
+
+def tyre_force(v: float, omega: float, z: float, theta: float, p: VehicleParams) -> float:
+    """Tyre force ``F`` of eq. (3) [N]; positive drives the car forward."""
+    return kernel.linearise(v, omega, z, 0.0, theta, LugreConstants(p)).force_n
 
 
 def steady_state_force(vr: float, omega: float, theta: float, p: VehicleParams) -> float:

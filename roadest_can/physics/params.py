@@ -9,7 +9,6 @@ from pathlib import Path
 from typing import Any
 
 from roadest_can.errors import ConfigError
-from roadest_can.pickling import reduce_dataclass
 from roadest_can.resources import config_path
 from roadest_can.yamlfile import load_yaml
 
@@ -71,9 +70,6 @@ class VehicleParams:
             return cls(**mapping)
         except ConfigError as exc:
             raise ConfigError(source, exc.item, exc.problem) from None
-
-    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
-        return reduce_dataclass(self)  # compiled: pickle through __init__
 
 
 def load_vehicle_params(path: str | Path | None = None) -> VehicleParams:

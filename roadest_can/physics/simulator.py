@@ -2,10 +2,8 @@
 
 :class:`WheelPlant` is stateful and advances by intervals with the torque and theta held (zero-order
 hold), as the virtual ECU and :func:`simulate` need. Inside an interval it takes fixed RK4 substeps
-of at most ``max_substep_s``; the right-hand side is that of
-:func:`roadest_can.physics.lugre.derivatives` (same smoothing, same model form), written out
-again here in pure float arithmetic because this loop is the cost of every simulation (a test
-checks that the two agree).
+of at most ``max_substep_s``; the right-hand side is the model of
+:mod:`roadest_can.kernels.lugre` (the estimators' own, same smoothing, same model form).
 
 **Integration.** Classical RK4, ``h = dt/ceil(dt/max_substep_s)``. The stiff bristle mode is
 about -150 .. -1000 1/s on this model (``lambda*h`` at most 0.5 at the default 0.5 ms, well inside
@@ -35,7 +33,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from roadest_can.errors import InvalidInputError
-from roadest_can.physics import lugre
+from roadest_can.kernels.lugre import LugreConstants, derivatives, linearise
 from roadest_can.physics.params import VehicleParams, load_vehicle_params
 from roadest_can.physics.scenario import Scenario
 
@@ -51,63 +49,18 @@ _MAX_EVENTS_PER_SUBSTEP = 6  # lock/release switches handled within one substep
 Vec3 = tuple[float, float, float]
 
 
-class _Consts:
-    """The parameters the right-hand side needs, pre-combined (attribute access is the hot path)."""
-
-    __slots__ = (
-        "r", "ev2", "ew2", "mu_c", "dmu", "inv_vs", "s0", "kr_l",
-        "fn_s0", "fn_s1", "fn_s2", "inv_m", "inv_j", "r_j", "sw_j", "s2_wheel",
-    )  # fmt: skip
-
-    def __init__(self, p: VehicleParams) -> None:
-        self.r = p.r
-        self.ev2 = p.abs_eps_m_s * p.abs_eps_m_s
-        self.ew2 = p.abs_eps_rad_s * p.abs_eps_rad_s
-        self.mu_c = p.mu_c
-        self.dmu = p.mu_s - p.mu_c
-        self.inv_vs = 1.0 / p.v_s
-        self.s0 = p.sigma0
-        self.kr_l = p.kappa * p.r / p.L
-        self.fn_s0 = p.Fn * p.sigma0
-        self.fn_s1 = p.Fn * p.sigma1
-        self.fn_s2 = p.Fn * p.sigma2
-        self.inv_m = 1.0 / p.m
-        self.inv_j = 1.0 / p.J
-        self.r_j = p.r / p.J
-        self.sw_j = p.sigma_omega / p.J
-        self.s2_wheel = p.sigma2_in_wheel_row
-
-
-def _rates(v: float, w: float, z: float, u: float, theta: float, k: _Consts) -> Vec3:
-    """(v', omega', z') with the wheel free to turn: ``lugre.derivatives`` (module doc)."""
-    vr = k.r * w - v
-    a = math.sqrt(vr * vr + k.ev2)
-    g = k.mu_c + k.dmu * math.exp(-math.sqrt(a * k.inv_vs))
-    zd = vr - (theta * k.s0 * a / g + k.kr_l * math.sqrt(w * w + k.ew2)) * z
-    fb = k.fn_s0 * z + k.fn_s1 * zd
-    force = fb + k.fn_s2 * vr
-    fw = force if k.s2_wheel else fb
-    return force * k.inv_m, u * k.inv_j - k.r_j * fw - k.sw_j * w, zd
-
-
-def _rates_locked(v: float, z: float, theta: float, k: _Consts) -> tuple[float, float, float]:
+def _rates_locked(v: float, z: float, theta: float, k: LugreConstants) -> Vec3:
     """(v', z', tyre torque on the wheel [N m]) with omega held at 0."""
-    vr = -v
-    a = math.sqrt(vr * vr + k.ev2)
-    g = k.mu_c + k.dmu * math.exp(-math.sqrt(a * k.inv_vs))
-    zd = vr - (theta * k.s0 * a / g + k.kr_l * math.sqrt(k.ew2)) * z
-    fb = k.fn_s0 * z + k.fn_s1 * zd
-    force = fb + k.fn_s2 * vr
-    fw = force if k.s2_wheel else fb
-    return force * k.inv_m, zd, -k.r * fw
+    lin = linearise(v, 0.0, z, 0.0, theta, k)
+    return lin.f0, lin.f2, -k.r * lin.wheel_force_n
 
 
-def _rk4(v: float, w: float, z: float, h: float, u: float, theta: float, k: _Consts) -> Vec3:
-    a1, b1, c1 = _rates(v, w, z, u, theta, k)
+def _rk4(v: float, w: float, z: float, h: float, u: float, theta: float, k: LugreConstants) -> Vec3:
+    a1, b1, c1 = derivatives(v, w, z, u, theta, k)
     hh = 0.5 * h
-    a2, b2, c2 = _rates(v + hh * a1, w + hh * b1, z + hh * c1, u, theta, k)
-    a3, b3, c3 = _rates(v + hh * a2, w + hh * b2, z + hh * c2, u, theta, k)
-    a4, b4, c4 = _rates(v + h * a3, w + h * b3, z + h * c3, u, theta, k)
+    a2, b2, c2 = derivatives(v + hh * a1, w + hh * b1, z + hh * c1, u, theta, k)
+    a3, b3, c3 = derivatives(v + hh * a2, w + hh * b2, z + hh * c2, u, theta, k)
+    a4, b4, c4 = derivatives(v + h * a3, w + h * b3, z + h * c3, u, theta, k)
     h6 = h / 6.0
     return (
         v + h6 * (a1 + 2.0 * (a2 + a3) + a4),
@@ -116,7 +69,9 @@ def _rk4(v: float, w: float, z: float, h: float, u: float, theta: float, k: _Con
     )
 
 
-def _rk4_locked(v: float, z: float, h: float, theta: float, k: _Consts) -> tuple[float, float]:
+def _rk4_locked(
+    v: float, z: float, h: float, theta: float, k: LugreConstants
+) -> tuple[float, float]:
     a1, c1, _ = _rates_locked(v, z, theta, k)
     hh = 0.5 * h
     a2, c2, _ = _rates_locked(v + hh * a1, z + hh * c1, theta, k)
@@ -147,7 +102,7 @@ class WheelPlant:
         theta0: float = 1.0,
     ) -> None:
         self._params = params
-        self._k = _Consts(params)
+        self._k = LugreConstants(params)
         self._v = _check_finite("v0", v0)
         self._w = _check_finite("omega0", omega0)
         self._z = _check_finite("z0", z0)
@@ -179,7 +134,7 @@ class WheelPlant:
     @property
     def tyre_force_n(self) -> float:
         """N, tyre force F of eq. (3) now, with the theta of the last interval."""
-        return lugre.tyre_force(self._v, self._w, self._z, self._theta, self._params)
+        return linearise(self._v, self._w, self._z, 0.0, self._theta, self._k).force_n
 
     @property
     def slip(self) -> float:
@@ -334,13 +289,14 @@ def simulate(
     torques = [sc.torque_at(t) for t in times]
     thetas = [sc.theta_at(t) for t in times]
     plant = WheelPlant(p, *sc.initial_state(p), max_substep_s=max_substep_s, theta0=thetas[0])
+    model = LugreConstants(p)
     states: list[Vec3] = []
     forces: list[float] = []
     slips: list[float] = []
     locked: list[bool] = []
     for j in range(n):
         states.append(plant.state)
-        forces.append(lugre.tyre_force(*plant.state, thetas[j], p))
+        forces.append(linearise(*plant.state, 0.0, thetas[j], model).force_n)
         slips.append(plant.slip)
         locked.append(plant.locked)
         if j + 1 < n:

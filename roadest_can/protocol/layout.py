@@ -1,7 +1,8 @@
 """Signal layouts compiled from the cantools definitions, for the per-frame hot paths.
 
 cantools defines every layout (start bit, length, byte order, sign, scale, offset); this module
-only turns those definitions, once at load time, into a few integer operations per signal:
+only turns those definitions, once at load time, into a few integer operations per signal
+(:class:`~roadest_can.kernels.unpack.FieldUnpacker` decodes, a closure encodes):
 ``int.from_bytes(payload, "little")``, a shift and a mask, the sign extension, and the scaling
 done by the signal's own cantools conversion (``raw * scale + offset`` on decode,
 ``conversion.numeric_scaled_to_raw`` on encode), so the numbers are cantools' to the last bit.
@@ -33,8 +34,7 @@ from cantools.database.conversion import (
     NamedSignalConversion,
 )
 
-from roadest_can.buildinfo import is_compiled
-from roadest_can.protocol.unpack import FieldSpec, FieldUnpacker
+from roadest_can.kernels.unpack import FieldSpec, FieldUnpacker
 
 Decoder = Callable[[bytes | bytearray], dict[str, float]]
 Values = Callable[[bytes | bytearray], tuple[Any, ...]]
@@ -42,9 +42,6 @@ Encoder = Callable[[Mapping[str, float]], bytes]
 
 #: payloads (decode) or value sets (encode) a compiled function is checked on at build time
 SELF_CHECKS = 64
-
-#: built with mypyc: decode through the compiled loop of ``unpack`` rather than generated code
-_UNPACKER_COMPILED = is_compiled("roadest_can.protocol.unpack")
 
 
 def _simple(signal: Signal) -> bool:
@@ -74,17 +71,14 @@ def compile_values(message: Message, names: Sequence[str]) -> Values | None:
     ``message.decode(payload, decode_choices=False)`` gives them; ``None`` when a signal's layout
     is not compiled (module doc).
 
-    The function is straight-line Python generated from the layout integers (as ``dataclasses``
-    generates ``__init__``): one ``int.from_bytes``, then per signal a shift, a mask, the sign
-    extension and the scaling, no loop and no dict. Built with mypyc, it is instead a
-    :class:`~roadest_can.protocol.unpack.FieldUnpacker`, the same operations in a compiled loop
-    (generated code would run interpreted there). The payload must already have the message's
-    length (the gate checks it first).
+    The function is a :class:`~roadest_can.kernels.unpack.FieldUnpacker` (compiled with the
+    kernels): one ``int.from_bytes``, then per signal a shift, a mask, the sign extension and the
+    scaling. The payload must already have the message's length (the gate checks it first).
     """
     specs = _field_specs(message, names)
     if specs is None:
         return None
-    values: Values = FieldUnpacker(specs) if _UNPACKER_COMPILED else _generated(specs)
+    values: Values = FieldUnpacker(specs)
     _check_values(message, values, tuple(names))
     return values
 
@@ -110,29 +104,6 @@ def _field_specs(message: Message, names: Sequence[str]) -> list[FieldSpec] | No
             None if identity else conv.scale, None if identity else conv.offset, identity,
         ))  # fmt: skip
     return specs
-
-
-def _generated(specs: list[FieldSpec]) -> Values:
-    """``specs`` as straight-line Python (the interpreted path)."""
-    lines = ["def values(payload):", "    bits = from_bytes(payload, 'little')"]
-    namespace: dict[str, object] = {"from_bytes": int.from_bytes}
-    results = []
-    for k, (start, mask, sign_bit, scale, offset, identity) in enumerate(specs):
-        shifted = f"(bits >> {start})" if start else "bits"
-        lines.append(f"    r{k} = {shifted} & {mask}")
-        if sign_bit:
-            lines.append(f"    if r{k} & {sign_bit}:")
-            lines.append(f"        r{k} -= {mask + 1}")
-        if identity:
-            results.append(f"r{k}")
-        else:
-            namespace[f"scale{k}"] = scale
-            namespace[f"offset{k}"] = offset
-            results.append(f"r{k} * scale{k} + offset{k}")
-    lines.append(f"    return ({''.join(r + ', ' for r in results)})")
-    exec("\n".join(lines), namespace)  # noqa: S102 - source built above from layout integers only
-    values: Values = namespace["values"]  # type: ignore[assignment]
-    return values
 
 
 def compile_decoder(message: Message, names: Sequence[str]) -> Decoder | None:

@@ -9,8 +9,9 @@ import pytest
 
 from roadest_can.errors import ConfigError
 from roadest_can.estimators.config import EstimatorConfig, make_estimator
-from roadest_can.estimators.discretise import propagate, propagate_augmented
 from roadest_can.experiments.run import run_estimator
+from roadest_can.kernels.lugre import LugreConstants
+from roadest_can.kernels.propagate import propagate, propagate_augmented
 from roadest_can.physics.params import load_vehicle_params
 from roadest_can.physics.scenario import load_scenario
 from roadest_can.physics.simulator import simulate
@@ -59,9 +60,9 @@ def test_augmented_propagation_reduces_to_the_state_propagation():
     q_c = (1e-6, 1e-4, 1e-10)
     xa, Pa, _ = propagate_augmented(
         x, (P3[0], P3[1], P3[2], 0.0, P3[3], P3[4], 0.0, P3[5], 0.0, 0.0),
-        -1.8, 1.2, 0.01, q_c, 0.0, P, 1e-3,
+        -1.8, 1.2, 0.01, q_c, 0.0, LugreConstants(P), 1e-3,
     )  # fmt: skip
-    x3, Pn, _, _ = propagate(x, P3, (0.0, 0.0, 0.0), -1.8, 1.2, 0.01, q_c, P, 1e-3)
+    x3, Pn, _, _ = propagate(x, P3, (0.0, 0.0, 0.0), -1.8, 1.2, 0.01, q_c, LugreConstants(P), 1e-3)
     assert np.allclose(xa, x3, rtol=1e-12)
     assert np.allclose([Pa[0], Pa[1], Pa[2], Pa[4], Pa[5], Pa[7]], Pn, rtol=1e-10, atol=1e-18)
     assert Pa[3] == Pa[6] == Pa[8] == Pa[9] == 0.0
@@ -85,7 +86,9 @@ def test_augmented_propagation_matches_numpy():
     F[:3, :3] = np.eye(3) + A @ B
     F[:3, 3] = B @ G
     expected = F @ Pa @ F.T + q * h
-    _, got, _ = propagate_augmented(x, sym, -1.8, 1.2, h, (1e-6, 1e-4, 1e-10), 3e-3, P, 1e-3)  # type: ignore[arg-type]
+    _, got, _ = propagate_augmented(
+        x, sym, -1.8, 1.2, h, (1e-6, 1e-4, 1e-10), 3e-3, LugreConstants(P), 1e-3
+    )  # type: ignore[arg-type]
     assert np.allclose(got, [expected[i, j] for i in range(4) for j in range(i, 4)], rtol=1e-9)
 
 

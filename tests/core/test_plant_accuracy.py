@@ -10,15 +10,13 @@ state takes in the run (z crosses 0, so a pointwise relative error would be mean
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 import pytest
 
 from roadest_can.physics import lugre
 from roadest_can.physics.params import load_vehicle_params
 from roadest_can.physics.scenario import load_scenario
-from roadest_can.physics.simulator import _Consts, _rates, simulate
+from roadest_can.physics.simulator import simulate
 
 scipy_integrate = pytest.importorskip("scipy.integrate")
 
@@ -62,21 +60,3 @@ def test_the_comparison_sees_a_coarse_integrator() -> None:
     fine = simulate(sc, P, noise_variance=0.0)
     coarse = simulate(sc, P, noise_variance=0.0, max_substep_s=5e-3)
     assert _scaled_error(coarse.x, fine.x).max() > 1e-6
-
-
-def test_inlined_right_hand_side_is_lugre_derivatives() -> None:
-    """The plant's hand-inlined f equals lugre.derivatives for both model forms."""
-    rng = np.random.default_rng(7)
-    for in_wheel_row in (True, False):
-        p = dataclasses.replace(P, sigma2_in_wheel_row=in_wheel_row)
-        consts = _Consts(p)
-        for _ in range(200):
-            v = float(rng.uniform(0.0, 40.0))
-            omega = float(v / p.r + rng.normal(0.0, 5.0))
-            z = float(rng.normal(0.0, 5e-3))
-            u = float(rng.uniform(-3.0, 3.0))
-            theta = float(rng.uniform(0.5, 3.0))
-            expected = lugre.derivatives(v, omega, z, u, theta, p)
-            np.testing.assert_allclose(
-                _rates(v, omega, z, u, theta, consts), expected, rtol=1e-13, atol=1e-13
-            )

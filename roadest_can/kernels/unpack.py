@@ -1,10 +1,10 @@
-"""The compiled form of :func:`roadest_can.protocol.layout.compile_values`.
+"""The frame unpacker: a message's signals out of its payload, for the per-frame gate.
 
-Interpreted, generated straight-line code is the fastest way to pull a few signals out of a
-payload, and ``layout`` generates it. Compiled with mypyc, that generated code would still run
-interpreted; this class does the same integer operations in a compiled loop instead. ``layout``
-picks it when this module is compiled, and checks it against cantools as it checks the generated
-code: both give cantools' values to the last bit.
+:func:`roadest_can.protocol.layout.compile_values` turns cantools' definition of each signal
+(start bit, length, sign, scale, offset) into a :data:`FieldSpec` once at load time and checks the
+resulting :class:`FieldUnpacker` against cantools' own ``Message.decode`` as it is built: both give
+cantools' values to the last bit. The layouts it takes are little-endian integer signals; anything
+else stays with cantools (``layout`` returns ``None`` for it).
 """
 
 from __future__ import annotations
