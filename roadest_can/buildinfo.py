@@ -1,9 +1,10 @@
 """Which modules are compiled with mypyc, and whether this process runs them compiled.
 
-The hot path (log reading, gating, the core loop, the estimators and their LuGre model) is plain,
-fully typed Python that ``setup.py`` compiles with mypyc into C extensions when the package is
-built (``ROADEST_CAN_COMPILE``: ``auto``, the default, compiles when a C compiler and the Python
-headers are present; ``1`` requires it; ``0`` builds pure Python). The source stays the reference:
+The numeric kernels (``roadest_can/kernels/``) and the per-frame path around them (the frame,
+the input gate, the core's tick, the two EKFs) are plain, fully typed Python that ``setup.py``
+compiles with mypyc into C extensions when the package is built (``ROADEST_CAN_COMPILE``:
+``auto``, the default, compiles when a C compiler and the Python headers are present; ``1``
+requires it; ``0`` builds pure Python). The source stays the reference:
 the same ``.py`` files run interpreted give byte-identical output (``tests/bench/`` and ``make
 bench`` compare both). This module imports nothing but the standard library: ``setup.py`` reads
 :data:`COMPILED_MODULES` before any dependency is installed.
@@ -29,23 +30,22 @@ KERNEL_MODULES: tuple[str, ...] = (
     "roadest_can.kernels.candump",
 )
 
-#: the per-frame path around the kernels, compiled too: interpreted it costs the replay target
-#: (docs/performance.md, "What is compiled and why")
+#: the per-frame path around the kernels, compiled too because interpreted it costs the replay
+#: target (docs/performance.md, "What is compiled and why": the kernels alone replay 2.4x slower,
+#: the gate's counter/freshness/E2E/CRC interpreted 1.25x, the core interpreted 1.36x): the frame
+#: type, the input gate with its checks, the core's tick and the two EKFs' per-sample logic
 PER_FRAME_MODULES: tuple[str, ...] = (
     "roadest_can.frame",
-    "roadest_can.replay",
-    "roadest_can.estimators.base",
-    "roadest_can.estimators.pi_ekf",
-    "roadest_can.estimators.change_ekf",
-    "roadest_can.estimators.passivity",
     "roadest_can.protocol.checksum",
     "roadest_can.protocol.counter",
     "roadest_can.protocol.freshness",
     "roadest_can.protocol.e2e",
     "roadest_can.protocol.gate",
-    "roadest_can.protocol.codec",
     "roadest_can.gateway.inputs",
     "roadest_can.gateway.core",
+    "roadest_can.estimators.base",
+    "roadest_can.estimators.pi_ekf",
+    "roadest_can.estimators.change_ekf",
 )
 
 #: modules compiled by mypyc (dotted names; setup.py turns them into paths)

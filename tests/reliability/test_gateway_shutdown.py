@@ -16,7 +16,6 @@ from pathlib import Path
 import can
 import pytest
 
-from roadest_can.buildinfo import is_compiled
 from roadest_can.gateway.buslink import BusLink
 from roadest_can.gateway.daemon import GatewayDaemon
 
@@ -159,10 +158,6 @@ def test_duration_is_honoured_while_the_bus_never_opens(config) -> None:
     assert daemon.final_stats is not None and "bus=DOWN" in daemon.final_stats
 
 
-@pytest.mark.skipif(
-    is_compiled("roadest_can.gateway.daemon"),
-    reason="injects a failing bus into the daemon's BusLink, which compiled code cannot patch",
-)
 def test_stop_while_reopening_the_bus(config, monkeypatch) -> None:
     opener = OpensOnceThenFails()
     daemon = _daemon(config, opener, monkeypatch)
