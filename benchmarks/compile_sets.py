@@ -1,6 +1,7 @@
 """What must be compiled: replay CPU time with smaller sets of compiled modules.
 
-    .venv/bin/python benchmarks/compile_sets.py [--seconds 120] [--out FILE.json]
+    .venv/bin/python benchmarks/run.py --section compile --out benchmarks/results.json  (~4 min)
+    .venv/bin/python benchmarks/compile_sets.py [--seconds 600]        (the same, printed)
 
 For each set below the sources are copied to a temporary directory, built there with only that
 set compiled (``setup.py build_ext --inplace`` with ``COMPILED_MODULES`` replaced), and
@@ -39,6 +40,7 @@ GATE_CHECKS = (
 SETS: dict[str, tuple[str, ...]] = {
     "as built (buildinfo.COMPILED_MODULES)": COMPILED_MODULES,
     "without the core": tuple(m for m in COMPILED_MODULES if m != "roadest_can.gateway.core"),
+    "without replay's loop": tuple(m for m in COMPILED_MODULES if m != "roadest_can.replay"),
     "without the gate's checks (counter, freshness, E2E, CRC, inputs)": tuple(
         m for m in COMPILED_MODULES if m not in GATE_CHECKS
     ),
@@ -83,16 +85,14 @@ def _replay_cpu_s(tree: Path, log: Path, out: Path) -> float:
     return (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seconds", type=float, default=120.0, help="log length (s of data)")
-    parser.add_argument("--out", type=Path, help="results JSON (default: print)")
-    args = parser.parse_args(argv)
-    results: dict[str, object] = {"log_s": args.seconds, "sets": {}}
+def run(quick: bool, seconds: float | None = None) -> dict[str, object]:
+    """The ``compile`` section of ``benchmarks/run.py`` (quick: a 12 s log)."""
+    seconds = seconds if seconds is not None else (12.0 if quick else 600.0)
+    results: dict[str, object] = {"log_s": seconds, "repeats": REPEATS, "sets": {}}
     with tempfile.TemporaryDirectory(prefix="roadest-compile-sets-") as tmp:
         work = Path(tmp)
         log = work / "bench.log"
-        results["log"] = write_log(log, args.seconds)
+        results["log"] = write_log(log, seconds)
         trees = {}
         for k, (label, modules) in enumerate(SETS.items()):
             trees[label] = _build(modules, work / f"set{k}")
@@ -114,11 +114,14 @@ def main(argv: list[str] | None = None) -> int:
                 "replay_cpu_s": round(best[label], 3),
                 "ratio_to_as_built": round(best[label] / full, 2),
             }
-    text = json.dumps(results, indent=2)
-    if args.out:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(text + "\n")
-    print(text)
+    return results
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seconds", type=float, default=600.0, help="log length (s of data)")
+    args = parser.parse_args(argv)
+    print(json.dumps(run(False, args.seconds), indent=2))
     return 0
 
 

@@ -5,8 +5,9 @@
 
 Sections (``--section``, default all): ``estimator`` (figure 1), ``codec`` (2), ``replay`` (3),
 ``live`` (4, in a child process of its own so its CPU, memory and GIL figures are its alone),
-``fleet`` (5, the fleet on Dask; needs the [fleet] extra). A run of some sections into an existing
-``--out`` file replaces only their entries (each with the machine facts of its own run).
+``fleet`` (5, the fleet on Dask; needs the [fleet] extra); ``compile`` (which modules must be
+compiled, ``benchmarks/compile_sets.py``; only when asked for). A run of some sections into an
+existing ``--out`` file replaces only their entries (each with the machine facts of its own run).
 Every figure is measured side by side with its baseline in the same run and reported with the
 ratio; fast paths are checked against the reference paths in the same run. docs/performance.md
 explains the figures.
@@ -25,7 +26,14 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from benchmarks import codec, estimator_step, fleet_bench, live_bench, replay_bench  # noqa: E402
+from benchmarks import (  # noqa: E402
+    codec,
+    compile_sets,
+    estimator_step,
+    fleet_bench,
+    live_bench,
+    replay_bench,
+)
 from benchmarks.common import ROOT, machine_info  # noqa: E402
 
 SECTIONS = {
@@ -34,7 +42,11 @@ SECTIONS = {
     "replay": replay_bench.run,
     "live": live_bench.run,
     "fleet": fleet_bench.run,
+    "compile": compile_sets.run,
 }
+#: what a run without --section measures (``compile`` rebuilds the package several times: asked
+#: for by name)
+DEFAULT_SECTIONS = ["estimator", "codec", "replay", "live", "fleet"]
 
 
 def run_live_in_child(quick: bool) -> dict[str, Any]:
@@ -75,7 +87,7 @@ def main(argv: list[str] | None = None) -> int:
                         help="run only these sections (repeatable)")  # fmt: skip
     parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
-    sections = args.section or list(SECTIONS)
+    sections = args.section or DEFAULT_SECTIONS
     if args.child:  # one section, figures as JSON on stdout
         print(json.dumps(SECTIONS[sections[0]](args.quick)))
         return 0

@@ -31,11 +31,11 @@ KERNEL_MODULES: tuple[str, ...] = (
 )
 
 #: the per-frame path around the kernels, compiled too because interpreted it costs the replay
-#: target (docs/performance.md, "What is compiled and why": the kernels alone replay 2.4x slower,
-#: the gate's counter/freshness/E2E/CRC interpreted 1.25x, the core interpreted 1.36x): the frame
-#: type, the input gate with its checks, the core's tick and the two EKFs' per-sample logic
+#: target (docs/performance.md, "What is compiled and why"): the frame type, replay's loop over
+#: the frames, the input gate with its checks, the core's tick and the two EKFs' per-sample logic
 PER_FRAME_MODULES: tuple[str, ...] = (
     "roadest_can.frame",
+    "roadest_can.replay",
     "roadest_can.protocol.checksum",
     "roadest_can.protocol.counter",
     "roadest_can.protocol.freshness",

@@ -29,6 +29,7 @@ import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from roadest_can.canlog import CandumpWriter, LogStats, iter_log
 from roadest_can.errors import InputFileError, UsageError
@@ -38,6 +39,7 @@ from roadest_can.gateway.config import GatewayConfig
 from roadest_can.gateway.core import Estimate, GatewayCore
 from roadest_can.gateway.vehicle_core import VehicleCore
 from roadest_can.outfile import AtomicFile, check_outputs
+from roadest_can.pickling import reduce_dataclass
 
 log = logging.getLogger(__name__)
 
@@ -105,6 +107,9 @@ class ReplayReport:
                      f"with a timestamp that is not a time skipped (first at line "
                      f"{self.first_bad_timestamp_line})")  # fmt: skip
         return text
+
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        return reduce_dataclass(self)  # compiled: pickle through __init__
 
 
 def replay(
