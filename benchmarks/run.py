@@ -8,8 +8,9 @@ Sections (``--section``, default all): ``estimator`` (figure 1), ``codec`` (2), 
 ``live`` (4, in a child process of its own so its CPU, memory and GIL figures are its alone),
 ``fleet`` (5, the fleet on Dask; needs the [fleet] extra), ``vehicle`` (6, the vehicle mode: its
 estimator's step beside the PI-EKF's, replay of a car log, live CPU at a car's 100 Hz inputs; in a
-child process too). A run of some sections into an existing
-``--out`` file replaces only their entries (each with the machine facts of its own run).
+child process too); ``compile`` (which modules must be compiled, ``benchmarks/compile_sets.py``;
+only when asked for). A run of some sections into an existing ``--out`` file replaces only their
+entries (each with the machine facts of its own run).
 Every figure is measured side by side with its baseline in the same run and reported with the
 ratio; fast paths are checked against the reference paths in the same run. ``--report`` renders
 the results (all of them, after a partial run's update) as docs/results/benchmarks.md
@@ -31,6 +32,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from benchmarks import (  # noqa: E402
     codec,
+    compile_sets,
     estimator_step,
     fleet_bench,
     live_bench,
@@ -47,9 +49,13 @@ SECTIONS = {
     "live": live_bench.run,
     "fleet": fleet_bench.run,
     "vehicle": vehicle_bench.run,
+    "compile": compile_sets.run,
 }
 #: sections run in a child process of their own (their CPU, memory and GIL figures are theirs)
 CHILD_SECTIONS = ("live", "vehicle")
+#: what a run without --section measures (``compile`` rebuilds the package several times: asked
+#: for by name)
+DEFAULT_SECTIONS = ["estimator", "codec", "replay", "live", "fleet", "vehicle"]
 
 
 def run_in_child(section: str, quick: bool) -> dict[str, Any]:
@@ -91,7 +97,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--report", type=Path, help="also render the results as this Markdown")
     parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
-    sections = args.section or list(SECTIONS)
+    sections = args.section or DEFAULT_SECTIONS
     if args.child:  # one section, figures as JSON on stdout
         print(json.dumps(SECTIONS[sections[0]](args.quick)))
         return 0

@@ -1,9 +1,10 @@
 """Which modules are compiled with mypyc, and whether this process runs them compiled.
 
-The hot path (log reading, gating, the core loop, the estimators and their LuGre model) is plain,
-fully typed Python that ``setup.py`` compiles with mypyc into C extensions when the package is
-built (``ROADEST_CAN_COMPILE``: ``auto``, the default, compiles when a C compiler and the Python
-headers are present; ``1`` requires it; ``0`` builds pure Python). The source stays the reference:
+The numeric kernels (``roadest_can/kernels/``) and the per-frame path around them (the frame,
+the input gate, the core's tick, the two EKFs) are plain, fully typed Python that ``setup.py``
+compiles with mypyc into C extensions when the package is built (``ROADEST_CAN_COMPILE``:
+``auto``, the default, compiles when a C compiler and the Python headers are present; ``1``
+requires it; ``0`` builds pure Python). The source stays the reference:
 the same ``.py`` files run interpreted give byte-identical output (``tests/bench/`` and ``make
 bench`` compare both). This module imports nothing but the standard library: ``setup.py`` reads
 :data:`COMPILED_MODULES` before any dependency is installed.
@@ -19,37 +20,45 @@ import shutil
 import sys
 from pathlib import Path
 
-#: modules compiled by mypyc (dotted names; setup.py turns them into paths)
-COMPILED_MODULES: tuple[str, ...] = (
+#: the numeric kernels: the LuGre model, the substep propagation, the Joseph update, the frame
+#: unpacker and the candump line parser (roadest_can/kernels/)
+KERNEL_MODULES: tuple[str, ...] = (
+    "roadest_can.kernels.lugre",
+    "roadest_can.kernels.propagate",
+    "roadest_can.kernels.covariance",
+    "roadest_can.kernels.unpack",
+    "roadest_can.kernels.candump",
+)
+
+#: the per-frame path around the kernels, compiled too because interpreted it costs the replay
+#: target (docs/performance.md, "What is compiled and why"): the frame type, replay's loop over
+#: the frames, the input gate with its checks, the core's tick and the two EKFs' per-sample logic
+PER_FRAME_MODULES: tuple[str, ...] = (
     "roadest_can.frame",
-    "roadest_can.canlog",
     "roadest_can.replay",
-    "roadest_can.physics.params",
-    "roadest_can.physics.lugre",
+    "roadest_can.protocol.checksum",
+    "roadest_can.protocol.counter",
+    "roadest_can.protocol.freshness",
+    "roadest_can.protocol.e2e",
+    "roadest_can.protocol.gate",
+    "roadest_can.gateway.inputs",
+    "roadest_can.gateway.core",
     "roadest_can.estimators.base",
-    "roadest_can.estimators.discretise",
     "roadest_can.estimators.pi_ekf",
     "roadest_can.estimators.change_ekf",
     "roadest_can.estimators.innovation",
     "roadest_can.estimators.consistency",
-    "roadest_can.estimators.passivity",
-    "roadest_can.vehicle.estimator",
-    "roadest_can.protocol.checksum",
-    "roadest_can.protocol.ratelimit",
-    "roadest_can.protocol.counter",
-    "roadest_can.protocol.freshness",
-    "roadest_can.protocol.e2e",
-    "roadest_can.protocol.unpack",
-    "roadest_can.protocol.gate",
-    "roadest_can.protocol.codec",
-    "roadest_can.protocol.vehicle_gate",
-    "roadest_can.gateway.inputs",
-    "roadest_can.gateway.core",
-    "roadest_can.gateway.vehicle_core",
-    "roadest_can.gateway.scheduler",
-    "roadest_can.gateway.buslink",
-    "roadest_can.gateway.daemon",
 )
+
+#: the vehicle mode's per-frame path (a car log's replay; docs/vehicle.md, "Speed")
+VEHICLE_MODULES: tuple[str, ...] = (
+    "roadest_can.protocol.vehicle_gate",
+    "roadest_can.gateway.vehicle_core",
+    "roadest_can.vehicle.estimator",
+)
+
+#: modules compiled by mypyc (dotted names; setup.py turns them into paths)
+COMPILED_MODULES: tuple[str, ...] = KERNEL_MODULES + PER_FRAME_MODULES + VEHICLE_MODULES
 
 #: written by setup.py next to this module when it compiles: {module: sha256 of its source}
 MANIFEST = "_compiled_sources.json"

@@ -1,7 +1,9 @@
 """Signal layouts compiled from the cantools definitions, for the per-frame hot paths.
 
 cantools defines every layout (start bit, length, byte order, sign, scale, offset); this module
-only turns those definitions, once at load time, into a few integer operations per signal:
+only turns those definitions, once at load time, into a few integer operations per signal
+(:class:`~roadest_can.kernels.unpack.FieldUnpacker` decodes,
+:class:`~roadest_can.kernels.unpack.FieldPacker` encodes):
 ``int.from_bytes(payload, "little")``, a shift and a mask, the sign extension, and the scaling
 done by the signal's own cantools conversion (``raw * scale + offset`` on decode,
 ``conversion.numeric_scaled_to_raw`` on encode), so the numbers are cantools' to the last bit.
@@ -35,8 +37,7 @@ from cantools.database.conversion import (
     NamedSignalConversion,
 )
 
-from roadest_can.buildinfo import is_compiled
-from roadest_can.protocol.unpack import (
+from roadest_can.kernels.unpack import (
     IDENTITY,
     LINEAR,
     LINEAR_INTEGER,
@@ -52,9 +53,6 @@ Encoder = Callable[[Mapping[str, float]], bytes]
 
 #: payloads (decode) or value sets (encode) a compiled function is checked on at build time
 SELF_CHECKS = 64
-
-#: built with mypyc: decode through the compiled loop of ``unpack`` rather than generated code
-_UNPACKER_COMPILED = is_compiled("roadest_can.protocol.unpack")
 
 
 def _simple(signal: Signal, byte_order: str = "little_endian") -> bool:
@@ -84,12 +82,9 @@ def compile_values(message: Message, names: Sequence[str]) -> Values | None:
     ``message.decode(payload, decode_choices=False)`` gives them; ``None`` when a signal's layout
     is not compiled (module doc).
 
-    The function is straight-line Python generated from the layout integers (as ``dataclasses``
-    generates ``__init__``): one ``int.from_bytes``, then per signal a shift, a mask, the sign
-    extension and the scaling, no loop and no dict. Built with mypyc, it is instead a
-    :class:`~roadest_can.protocol.unpack.FieldUnpacker`, the same operations in a compiled loop
-    (generated code would run interpreted there). The payload must already have the message's
-    length (the gate checks it first).
+    The function is a :class:`~roadest_can.kernels.unpack.FieldUnpacker` (compiled with the
+    kernels): one ``int.from_bytes``, then per signal a shift, a mask, the sign extension and the
+    scaling. The payload must already have the message's length (the gate checks it first).
     """
     big_endian = bool(names) and all(
         message.get_signal_by_name(name).byte_order == "big_endian" for name in names
@@ -97,9 +92,7 @@ def compile_values(message: Message, names: Sequence[str]) -> Values | None:
     specs = _field_specs(message, names, big_endian)
     if specs is None:
         return None
-    values: Values = (
-        FieldUnpacker(specs, big_endian) if _UNPACKER_COMPILED else _generated(specs, big_endian)
-    )
+    values: Values = FieldUnpacker(specs, big_endian)
     return values if _check_values(message, values, tuple(names)) else None
 
 
@@ -141,30 +134,6 @@ def _field_specs(
     return specs
 
 
-def _generated(specs: list[FieldSpec], big_endian: bool = False) -> Values:
-    """``specs`` as straight-line Python (the interpreted path)."""
-    order = "big" if big_endian else "little"
-    lines = ["def values(payload):", f"    bits = from_bytes(payload, {order!r})"]
-    namespace: dict[str, object] = {"from_bytes": int.from_bytes}
-    results = []
-    for k, (start, mask, sign_bit, scale, offset, identity) in enumerate(specs):
-        shifted = f"(bits >> {start})" if start else "bits"
-        lines.append(f"    r{k} = {shifted} & {mask}")
-        if sign_bit:
-            lines.append(f"    if r{k} & {sign_bit}:")
-            lines.append(f"        r{k} -= {mask + 1}")
-        if identity:
-            results.append(f"r{k}")
-        else:
-            namespace[f"scale{k}"] = scale
-            namespace[f"offset{k}"] = offset
-            results.append(f"r{k} * scale{k} + offset{k}")
-    lines.append(f"    return ({''.join(r + ', ' for r in results)})")
-    exec("\n".join(lines), namespace)  # noqa: S102 - source built above from layout integers only
-    values: Values = namespace["values"]  # type: ignore[assignment]
-    return values
-
-
 def compile_decoder(message: Message, names: Sequence[str]) -> Decoder | None:
     """``payload -> {name: value}`` for ``names`` of ``message``, as ``message.decode`` gives them
     (``decode_choices=False``); ``None`` when a signal's layout is not compiled (module doc).
@@ -191,22 +160,8 @@ def compile_encoder(message: Message) -> Encoder | None:
     """
     if not _compilable(message) or not all(_simple(s) for s in message.signals):
         return None
-    if _UNPACKER_COMPILED:  # the same operations in a compiled loop
-        packer = FieldPacker([_pack_spec(s) for s in message.signals], message.length)
-        return packer if _check_encoder(message, packer) else None
-    specs = tuple(
-        (s.name, s.start, (1 << s.length) - 1, s.conversion.numeric_scaled_to_raw)
-        for s in message.signals
-    )
-    length = message.length
-
-    def encode(values: Mapping[str, float]) -> bytes:
-        bits = 0
-        for name, start, mask, to_raw in specs:
-            bits |= (int(to_raw(values[name])) & mask) << start  # int: not a float signal
-        return bits.to_bytes(length, "little")
-
-    return encode if _check_encoder(message, encode) else None
+    packer = FieldPacker([_pack_spec(s) for s in message.signals], message.length)
+    return packer if _check_encoder(message, packer) else None
 
 
 def _pack_spec(signal: Signal) -> PackSpec:
