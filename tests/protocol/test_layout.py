@@ -11,7 +11,7 @@ import cantools
 import pytest
 
 from roadest_can.protocol import layout
-from roadest_can.protocol.unpack import FieldPacker, FieldUnpacker
+from roadest_can.kernels.unpack import FieldPacker, FieldUnpacker
 from roadest_can.resources import data_root
 
 TOYOTA = data_root() / "dbc" / "vehicles" / "toyota_nodsu_pt_generated.dbc"
