@@ -104,8 +104,12 @@ class VehicleEkfConfig:
     excitation_nats: float = 2.0
     #: m/s, below this no slip is computed (standstill and creeping)
     min_speed_m_s: float = 3.0
-    #: radius calibration: coasting if |mu| below this
-    calib_max_mu: float = 0.03
+    #: radius calibration: a wheel's |mu| below this (cruise at any speed, gentle grades); its
+    #: small-slip prediction mu / C0 is taken out of the ratio, and a sample counts the less
+    #: the larger that prediction (its error is the tyre stiffness's)
+    calib_max_mu: float = 0.10
+    #: slip (ratio) at which a calibration sample counts half: the prediction's error scale
+    calib_slip_half: float = 0.001
     calib_min_speed_m_s: float = 5.0
     #: s, time constant of the radius-ratio averages
     calib_tau_s: float = 20.0
@@ -120,6 +124,9 @@ class VehicleEkfConfig:
     edge_mass_max: float = 0.5
     #: s that a model misfit (nuisance or theta at a limit, NIS) keeps the status DEGRADED
     misfit_hold_s: float = 5.0
+    #: s that every reference wheel may fail the gate (outside braking) before v restarts
+    #: from them
+    relock_s: float = 0.3
     #: s, time constant of the drive-force offset estimate (F_drv - m a)
     force_offset_tau_s: float = 10.0
 
@@ -165,6 +172,7 @@ class Counters:
     innovation_rejects: int = 0
     implausible_accel: int = 0
     brake_stuck: int = 0
+    speed_relocks: int = 0  #: v restarted from the reference wheels after a gate lock-out
 
 
 class _ThetaGrid:
@@ -255,6 +263,7 @@ class VehicleEstimator:
         self.last_excited_s: float | None = None
         self.braking = False
         self._stuck_since: float | None = None
+        self._locked_out_since: float | None = None
         self._last_pressed: bool | None = None
         self._smooth: list[float] | None = None  # smoothed (slip, mu) of the measured axle
         self._theta_dt = 0.0  # s since the last grid update
@@ -449,17 +458,17 @@ class VehicleEstimator:
             readout.mu = share[wheel] / load
             readout.used = False
         # ---- speed: the reference wheels, chi-square gated
-        for wheel in self.reference_wheels:
-            if wheel in wheels:
-                self._update_speed(wheel, wheels[wheel])
+        present = [w for w in self.reference_wheels if w in wheels]
+        for wheel in present:
+            self._update_speed(wheel, wheels[wheel])
+        self._gate_lockout(t_s, wheels, present)
         v = self.v_m_s
         for wheel, speed in wheels.items():
             circ = self.radius_ratio[wheel] * speed
             self.wheels[wheel].slip = (circ - v) / max(abs(v), abs(circ), 0.1)
-        # ---- radius calibration while coasting
-        coasting = (not self.braking and abs(total_force) / (profile.mass_kg * GRAVITY_M_S2)
-                    < cfg.calib_max_mu and v > cfg.calib_min_speed_m_s)  # fmt: skip
-        if coasting and dt > 0:
+        # ---- radius calibration at small force (cruise, coasting)
+        gentle = all(abs(r.mu) < cfg.calib_max_mu for r in self.wheels.values())
+        if not self.braking and gentle and v > cfg.calib_min_speed_m_s and dt > 0:
             self._calibrate(wheels, dt)
         # ---- theta
         if v >= cfg.min_speed_m_s:
@@ -518,6 +527,29 @@ class VehicleEstimator:
         n01 = t00 * a10 + t01 * a11 + k0 * k1 * r
         n11 = t10 * a10 + t11 * a11 + k1 * k1 * r
         self.P = [[n00, n01], [n01, n11]]
+
+    def _gate_lockout(self, t_s: float, wheels: dict[Wheel, float], present: list[Wheel]) -> None:
+        """A speed estimate that drifted beyond the gate (the accelerometer bridging a long ABS
+        braking on ice, its bias off) would reject every reference wheel from then on and drift
+        further: once every present reference wheel has been rejected for ``relock_s`` outside
+        a braking, and they agree with each other, v restarts from them (counted)."""
+        cfg = self.config
+        if not present or len([w for w in present if w in self.rejected_wheels]) < len(present):
+            self._locked_out_since = None
+            return
+        if self.braking:
+            return
+        if self._locked_out_since is None:
+            self._locked_out_since = t_s
+            return
+        speeds = [self.radius_ratio[w] * wheels[w] for w in present]
+        mean = sum(speeds) / len(speeds)
+        agree = max(speeds) - min(speeds) <= 0.02 * max(abs(mean), 1.0)
+        if t_s - self._locked_out_since >= cfg.relock_s and agree:
+            self.v_m_s = mean
+            self.P = [[cfg.wheel_noise_var * 4.0, 0.0], [0.0, self.P[1][1] + 0.05]]
+            self.counters.speed_relocks += 1
+            self._locked_out_since = None
 
     def _total_force(self, accel: float | None, inputs: VehicleInputs, dt: float) -> float:
         """Net longitudinal tyre force of all wheels, N (positive drives)."""
@@ -580,10 +612,18 @@ class VehicleEstimator:
         ref = [wheels[w] for w in self.reference_wheels if w in wheels]
         if len(ref) < len(self.reference_wheels) or any(s <= 0 for s in wheels.values()):
             return
-        ref_speed = sum(ref) / len(ref)
-        alpha = min(1.0, dt / cfg.calib_tau_s)
+        # k_i w_i = v (1 + s_i): the ratio a wheel needs is w_ref (1 + s_i) / ((1 + s_ref) w_i),
+        # with the small-slip predictions s = mu / C0 (a driven wheel at 100 km/h carries mu
+        # 0.05-0.08 for the drag: 0.1-0.2 % of slip, the size of the residual that matters)
+        s_ref = sum(self.wheels[w].mu for w in self.reference_wheels) / len(ref) / self.c0
+        ref_speed = sum(ref) / len(ref) / (1.0 + s_ref)
+        # a running mean until calib_tau_s of samples (from the first seconds on, not 20 s
+        # late), then exponentially weighted
+        base = min(1.0, dt / min(cfg.calib_tau_s, self.calibrated_s + dt))
         for wheel, speed in wheels.items():
-            ratio = ref_speed / speed
+            s_pred = self.wheels[wheel].mu / self.c0
+            ratio = ref_speed * (1.0 + s_pred) / speed
+            alpha = base / (1.0 + (s_pred / cfg.calib_slip_half) ** 2)
             old = self.radius_ratio[wheel]
             self.radius_ratio[wheel] = old + alpha * (ratio - old)
             self.radius_var[wheel] = max(
