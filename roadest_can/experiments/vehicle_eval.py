@@ -86,15 +86,16 @@ def evaluate(
             est, cond = core.last, core.last_condition
             if est is not None and cond is not None and first_truth is not None:
                 ok = est.status is Status.OK
-                scorer.add_estimate(next_tick, CarEstimate(ok, cond.road_class.value, est.v_est_m_s))
+                code = cond.road_class.value
+                scorer.add_estimate(next_tick, CarEstimate(ok, code, est.v_est_m_s))
                 name = est.status.name
                 result.status_s[name] = result.status_s.get(name, 0.0) + OUTPUT_PERIOD_S
-                result.trace.append((next_tick, est.status, cond.road_class.value, truth_class))
+                result.trace.append((next_tick, est.status, code, truth_class))
             next_tick += OUTPUT_PERIOD_S
         if frame.arbitration_id == TRUTH_TYRE_ID:
-            excited = bool(decode_frame(frame)[1]["excited"])  # type: ignore[arg-type]
+            excited = bool(decode_frame(frame)[1]["excited"])
         elif frame.arbitration_id == TRUTH_CAR_ID:
-            values = decode_frame(frame)[1]  # type: ignore[arg-type]
+            values = decode_frame(frame)[1]
             truth_class = int(values["road_class"])
             scorer.add_truth(t, CarTruth(truth_class, values["v_fine"], excited))
             first_truth = t if first_truth is None else first_truth
