@@ -40,6 +40,8 @@ class CarEval:
 
     score: CarScore
     status_s: dict[str, float] = field(default_factory=dict)
+    #: seconds of DEGRADED by reason (a "(held)" reason counted as its own)
+    degraded_s: dict[str, float] = field(default_factory=dict)
     #: (t, status, class code, true class code) per estimate: for the tests' own checks
     trace: list[tuple[float, Status, int, int]] = field(default_factory=list)
 
@@ -90,6 +92,9 @@ def evaluate(
                 scorer.add_estimate(next_tick, CarEstimate(ok, code, est.v_est_m_s))
                 name = est.status.name
                 result.status_s[name] = result.status_s.get(name, 0.0) + OUTPUT_PERIOD_S
+                for reason in cond.degraded:
+                    key = reason.replace(" (held)", "")
+                    result.degraded_s[key] = result.degraded_s.get(key, 0.0) + OUTPUT_PERIOD_S
                 result.trace.append((next_tick, est.status, code, truth_class))
             next_tick += OUTPUT_PERIOD_S
         if frame.arbitration_id == TRUTH_TYRE_ID:

@@ -127,6 +127,10 @@ class VehicleEkfConfig:
     #: s that every reference wheel may fail the gate (outside braking) before v restarts
     #: from them
     relock_s: float = 0.3
+    #: s, smoothing of the wheels' accelerations (the spin-up torque J w' / r^2 of a drive force)
+    wheel_accel_tau_s: float = 0.05
+    #: s after a braking (or a brake pressure) before the drive-force offset is learned again
+    brake_settle_s: float = 1.0
     #: s, time constant of the drive-force offset estimate (F_drv - m a)
     force_offset_tau_s: float = 10.0
 
@@ -258,12 +262,18 @@ class VehicleEstimator:
         self.calibrated_s = 0.0
         self.wheels = {w: WheelReadout() for w in Wheel}
         self.force_offset_n = 0.0
+        #: m/s^2, smoothed derivative of each wheel's circumferential speed
+        self.wheel_accel_m_s2 = dict.fromkeys(Wheel, 0.0)
+        self._last_wheels: dict[Wheel, float] = {}
         self.force_n = 0.0
         self.accel_est_m_s2 = 0.0
         self.last_excited_s: float | None = None
+        #: the most probable class right after the last exciting update
+        self.excited_class: RoadClass | None = None
         self.braking = False
         self._stuck_since: float | None = None
         self._locked_out_since: float | None = None
+        self._last_braking_s: float | None = None
         self._last_pressed: bool | None = None
         self._smooth: list[float] | None = None  # smoothed (slip, mu) of the measured axle
         self._theta_dt = 0.0  # s since the last grid update
@@ -356,8 +366,14 @@ class VehicleEstimator:
         return max(self.class_probabilities().values())
 
     def excited(self, t_s: float) -> bool:
+        """Excitation within ``excitation_hold_s`` that supports the class reported now: the
+        class the posterior gave right after the last exciting update. The frames of the hold
+        (cruise after a braking) cannot move the class under the excitation's name; a class
+        that they favour waits for excitation of its own."""
         last = self.last_excited_s
-        return last is not None and t_s - last <= self.config.excitation_hold_s
+        if last is None or t_s - last > self.config.excitation_hold_s:
+            return False
+        return self.excited_class is None or self.road_class is self.excited_class
 
     @property
     def model_fits(self) -> bool:
@@ -444,6 +460,7 @@ class VehicleEstimator:
         self._predict(dt, a_used)
         self.t_s = t_s
         # ---- forces on the wheels
+        self._wheel_accel(wheels, dt)
         total_force = self._total_force(a_used, inputs, dt)
         self.force_n = total_force
         self._brake_state(t_s, total_force, inputs)
@@ -513,7 +530,11 @@ class VehicleEstimator:
             self.rejected_wheels.append(wheel)
             return
         k0 = P[0][0] * hv / s
-        k1 = P[0][1] * hv / s
+        # while every wheel is braked their slip grows with the braking (ABS: 5-15 %); the
+        # wheels then say little about the accelerometer's bias + grade, and taking their
+        # drift as bias would carry the braking slip into v after the braking (a suboptimal
+        # gain K = [k0, 0]: the Joseph form below keeps P right for any gain)
+        k1 = 0.0 if self.braking else P[0][1] * hv / s
         self.v_m_s += k0 * e
         self.bias_m_s2 += k1 * e  # b is seen only through P01 (v' = a_x - b makes it < 0)
         # Joseph form for H = [hv, 0]: P = (I - K H) P (I - K H)^T + K r K^T
@@ -551,6 +572,19 @@ class VehicleEstimator:
             self.counters.speed_relocks += 1
             self._locked_out_since = None
 
+    def _wheel_accel(self, wheels: dict[Wheel, float], dt: float) -> None:
+        """Each wheel's circumferential acceleration, smoothed over ``wheel_accel_tau_s`` (for
+        the torque that spins the wheel up, J w' / r^2, between a drive force and the tyre)."""
+        last = self._last_wheels
+        if dt > 0:
+            alpha = min(1.0, dt / self.config.wheel_accel_tau_s)
+            for wheel, speed in wheels.items():
+                if wheel in last:
+                    rate = (speed - last[wheel]) / dt
+                    old = self.wheel_accel_m_s2[wheel]
+                    self.wheel_accel_m_s2[wheel] = old + alpha * (rate - old)
+        self._last_wheels = dict(wheels)
+
     def _total_force(self, accel: float | None, inputs: VehicleInputs, dt: float) -> float:
         """Net longitudinal tyre force of all wheels, N (positive drives)."""
         cfg = self.config
@@ -565,10 +599,22 @@ class VehicleEstimator:
         drive = inputs.drive_force_n
         if drive is None or not math.isfinite(drive):
             return force_ma
-        if not self.braking:  # F_drv and m a both measure the driven axle: learn the offset
+        # F_drv is the force the engine puts at the wheels; the tyres get it less what spins the
+        # driven wheels up, sum J w_i' / r_i^2 (a flaring wheel on ice: hundreds of N)
+        spin = sum(
+            p.wheel_inertia_kg_m2 * self.wheel_accel_m_s2[w] / p.wheel_radius(w) ** 2
+            for w in self.driven_wheels
+        )
+        tyre_drv = drive - spin
+        # F_drv and m a both measure the driven axle's force while the engine drives and no
+        # brake acts (the brake's pressure decays after the pedal: F_drv 0 then is no offset)
+        last_brake = self._last_braking_s
+        quiet = last_brake is None or (self.t_s or 0.0) - last_brake > cfg.brake_settle_s
+        if not self.braking and quiet and drive > 0.0:
             alpha = min(1.0, dt / cfg.force_offset_tau_s)
-            self.force_offset_n += alpha * ((drive - force_ma) - self.force_offset_n)
-            return drive - self.force_offset_n
+            self.force_offset_n += alpha * ((tyre_drv - force_ma) - self.force_offset_n)
+        if not self.braking:
+            return tyre_drv - self.force_offset_n
         return force_ma
 
     def _brake_state(self, t_s: float, force: float, inputs: VehicleInputs) -> None:
@@ -594,6 +640,8 @@ class VehicleEstimator:
             self._stuck_since = None
         pedal = bool(pressed) and self.brake_signal_ok
         self.braking = (pedal and force < 0) or decel > cfg.engine_brake_max_m_s2
+        if self.braking or (inputs.brake_pressure or 0.0) > 0.0:
+            self._last_braking_s = t_s
 
     def _force_shares(self, force: float) -> dict[Wheel, float]:
         shares = dict.fromkeys(Wheel, 0.0)
@@ -742,3 +790,6 @@ class VehicleEstimator:
         post -= post.max()
         new = np.exp(post)
         grid.weights = new / new.sum()
+        self._memo_values = {}
+        if self.last_excited_s == self.t_s:
+            self.excited_class = self.road_class
