@@ -44,6 +44,8 @@ class CarEval:
     degraded_s: dict[str, float] = field(default_factory=dict)
     #: (t, status, class code, true class code) per estimate: for the tests' own checks
     trace: list[tuple[float, Status, int, int]] = field(default_factory=list)
+    #: the core after the run (its estimator's radius ratios, counters, posterior)
+    core: VehicleCore | None = None
 
 
 def car_frames(
@@ -108,6 +110,7 @@ def evaluate(
         else:
             core.on_frame(frame)
     result.score = scorer.score(first_truth, last_truth)
+    result.core = core
     return result
 
 

@@ -89,7 +89,10 @@ class VehicleEkfConfig:
     #: (wear, pressure, temperature, make: real tyres span 20-90 per unit slip); at small slip
     #: it also absorbs a force scale (mass, drive-force calibration)
     stiffness_ratio: float = 2.5
-    stiffness_points: int = 5
+    #: 13 points: 16.5 % apart. With 5 (58 % apart) a car whose tyre fell between two points
+    #: (sigma0 x 0.7 of the profile's) had theta make up the difference: 14 s of false low
+    #: friction on dry road in scripts/vehicle_calibration_sweep.py, none now
+    stiffness_points: int = 13
     #: prior std of the measured axle's slip offset against the speed estimate (the
     #: radius-calibration residual, 0.1-0.2 %, and the speed estimate's slow error)
     slip_offset_std: float = 0.002
