@@ -294,9 +294,12 @@ class VehicleEstimator:
         """After a long gap: speed and bias start over; theta's posterior and the radius
         ratios are kept (the road and the tyres did not change with the gap)."""
         weights, ratios, variances = self._grid.weights, self.radius_ratio, self.radius_var
-        nis = list(self._grid.nis)
+        nis, calibrated_s = list(self._grid.nis), self.calibrated_s
         self.reset()
         self._grid.weights, self.radius_ratio, self.radius_var = weights, ratios, variances
+        # the calibration's age too: restarted at 0 its running mean would take the next
+        # sample whole (the shared recording restarts at each of its 0.1-0.7 s gaps)
+        self.calibrated_s = calibrated_s
         self._grid.nis = nis
         self._memo_values = {}
 
