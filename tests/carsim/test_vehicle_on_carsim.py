@@ -13,6 +13,7 @@ import json
 from typing import Any
 
 import can
+import pytest
 from car_helpers import car_scenario, compact_suv
 
 from roadest_can.experiments.vehicle_eval import CarEval, car_frames, evaluate
@@ -60,6 +61,7 @@ CREST = {
 }
 
 
+@pytest.mark.slow
 def test_hill_crest_at_100_kmh_is_no_low_friction_claim() -> None:
     result = run(**CREST)
     assert result.score.false_low_friction_s == 0.0
@@ -94,6 +96,7 @@ ICE_RUN = {
 }
 
 
+@pytest.mark.slow
 def test_ice_found_within_seconds_and_speed_not_locked_out_after_abs() -> None:
     result = run(**ICE_RUN)
     score = result.score
