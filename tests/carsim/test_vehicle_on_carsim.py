@@ -124,3 +124,34 @@ def test_theta_beyond_the_profile_range_is_never_ok() -> None:
     assert on_ice
     assert not [g for s, g in on_ice if s is Status.OK]
     assert result.degraded_s.get("theta at a range limit", 0.0) > 1.0
+
+
+def test_the_fdrv_map_reads_the_ecu_drive_force_with_its_checksum() -> None:
+    from roadest_can.experiments.vehicle_eval import RAV4_MAP
+    from roadest_can.protocol.signal_map import VehicleSignalMap, load_any_signal_map
+    from roadest_can.protocol.vehicle_gate import VehicleGate
+
+    smap = load_any_signal_map(RAV4_MAP.with_name("toyota_rav4_2019_fdrv.yaml"))
+    assert isinstance(smap, VehicleSignalMap)
+    profile = compact_suv()
+    gate = VehicleGate(
+        smap, {f"wheel_{w.value}": profile.wheel_radius(w) for w in Wheel}.__getitem__
+    )
+    frames = _frames(
+        json.dumps(
+            {
+                "duration_s": 1.0,
+                "driver": [{"action": "accelerate", "for_s": 1.0, "accel_m_s2": 2.0}],
+            },
+            sort_keys=True,
+        )
+    )
+    forces = []
+    for frame in frames:
+        sample = gate.process(frame)
+        if sample is not None and "drive_force" in sample.values:
+            forces.append(sample.values["drive_force"])
+    assert len(forces) >= 40  # 50 Hz, none rejected by the checksum
+    assert not any(gate.rejections.values())
+    # 2 m/s^2 plus drag and rolling on 1735 kg, with the engine's 0.15 s lag at the end
+    assert 3000.0 < forces[-1] < 4500.0
