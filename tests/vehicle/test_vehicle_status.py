@@ -18,7 +18,10 @@ ORDER = [c.name for c in RoadClass]
 def test_dry_road_is_never_low_friction_with_status_ok() -> None:
     run = run_core(1.0, 28.0, seed=3)
     counts = run.count()
-    assert counts[("OK", "DRY")] > 0  # the accelerations and brakings tell dry apart
+    # +1.5 / -2.5 m/s^2 do not tell dry from wet with the 13-point stiffness nuisance (with 5
+    # points this drive's tyre, exactly the profile's, sat on a grid point and dry was OK 5 %
+    # of the time): the status must then not be OK with any other class either
+    assert sum(n for (status, _), n in counts.items() if status == "OK") == counts[("OK", "DRY")]
     assert all(c == "DRY" for _, s, c, _, _ in run.rows if s is Status.OK)
     cruise = [s for t, s, _, _, _ in run.rows if 0.5 < t % 14.0 < 2.0 and t > 14]
     assert Status.OK not in cruise or all(
