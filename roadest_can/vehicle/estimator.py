@@ -91,7 +91,10 @@ class VehicleEkfConfig:
     #: (wear, pressure, temperature, make: real tyres span 20-90 per unit slip); at small slip
     #: it also absorbs a force scale (mass, drive-force calibration)
     stiffness_ratio: float = 2.5
-    stiffness_points: int = 5
+    #: 13 points: 16.5 % apart. With 5 (58 % apart) a car whose tyre fell between two points
+    #: (sigma0 x 0.7 of the profile's) had theta make up the difference: 14 s of false low
+    #: friction on dry road in scripts/vehicle_calibration_sweep.py, none now
+    stiffness_points: int = 13
     #: prior std of the measured axle's slip offset against the speed estimate (the
     #: radius-calibration residual, 0.1-0.2 %, and the speed estimate's slow error)
     slip_offset_std: float = 0.002
@@ -106,8 +109,12 @@ class VehicleEkfConfig:
     excitation_nats: float = 2.0
     #: m/s, below this no slip is computed (standstill and creeping)
     min_speed_m_s: float = 3.0
-    #: radius calibration: coasting if |mu| below this
-    calib_max_mu: float = 0.03
+    #: radius calibration: a wheel's |mu| below this (cruise at any speed, gentle grades); its
+    #: small-slip prediction mu / C0 is taken out of the ratio, and a sample counts the less
+    #: the larger that prediction (its error is the tyre stiffness's)
+    calib_max_mu: float = 0.10
+    #: slip (ratio) at which a calibration sample counts half: the prediction's error scale
+    calib_slip_half: float = 0.001
     calib_min_speed_m_s: float = 5.0
     #: s, time constant of the radius-ratio averages
     calib_tau_s: float = 20.0
@@ -122,6 +129,13 @@ class VehicleEkfConfig:
     edge_mass_max: float = 0.5
     #: s that a model misfit (nuisance or theta at a limit, NIS) keeps the status DEGRADED
     misfit_hold_s: float = 5.0
+    #: s that every reference wheel may fail the gate (outside braking) before v restarts
+    #: from them
+    relock_s: float = 0.3
+    #: s, smoothing of the wheels' accelerations (the spin-up torque J w' / r^2 of a drive force)
+    wheel_accel_tau_s: float = 0.05
+    #: s after a braking (or a brake pressure) before the drive-force offset is learned again
+    brake_settle_s: float = 1.0
     #: s, time constant of the drive-force offset estimate (F_drv - m a)
     force_offset_tau_s: float = 10.0
 
@@ -167,6 +181,7 @@ class Counters:
     innovation_rejects: int = 0
     implausible_accel: int = 0
     brake_stuck: int = 0
+    speed_relocks: int = 0  #: v restarted from the reference wheels after a gate lock-out
 
 
 class _ThetaGrid:
@@ -252,11 +267,18 @@ class VehicleEstimator:
         self.calibrated_s = 0.0
         self.wheels = {w: WheelReadout() for w in Wheel}
         self.force_offset_n = 0.0
+        #: m/s^2, smoothed derivative of each wheel's circumferential speed
+        self.wheel_accel_m_s2 = dict.fromkeys(Wheel, 0.0)
+        self._last_wheels: dict[Wheel, float] = {}
         self.force_n = 0.0
         self.accel_est_m_s2 = 0.0
         self.last_excited_s: float | None = None
+        #: the most probable class right after the last exciting update
+        self.excited_class: RoadClass | None = None
         self.braking = False
         self._stuck_since: float | None = None
+        self._locked_out_since: float | None = None
+        self._last_braking_s: float | None = None
         self._last_pressed: bool | None = None
         self._smooth: list[float] | None = None  # smoothed (slip, mu) of the measured axle
         self._theta_dt = 0.0  # s since the last grid update
@@ -274,9 +296,12 @@ class VehicleEstimator:
         """After a long gap: speed and bias start over; theta's posterior and the radius
         ratios are kept (the road and the tyres did not change with the gap)."""
         weights, ratios, variances = self._grid.weights, self.radius_ratio, self.radius_var
-        nis = list(self._grid.nis)
+        nis, calibrated_s = list(self._grid.nis), self.calibrated_s
         self.reset()
         self._grid.weights, self.radius_ratio, self.radius_var = weights, ratios, variances
+        # the calibration's age too: restarted at 0 its running mean would take the next
+        # sample whole (the shared recording restarts at each of its 0.1-0.7 s gaps)
+        self.calibrated_s = calibrated_s
         self._grid.nis = nis
         self._memo_values = {}
 
@@ -358,8 +383,14 @@ class VehicleEstimator:
         return max(self.class_probabilities().values())
 
     def excited(self, t_s: float) -> bool:
+        """Excitation within ``excitation_hold_s`` that supports the class reported now: the
+        class the posterior gave right after the last exciting update. The frames of the hold
+        (cruise after a braking) cannot move the class under the excitation's name; a class
+        that they favour waits for excitation of its own."""
         last = self.last_excited_s
-        return last is not None and t_s - last <= self.config.excitation_hold_s
+        if last is None or t_s - last > self.config.excitation_hold_s:
+            return False
+        return self.excited_class is None or self.road_class is self.excited_class
 
     @property
     def model_fits(self) -> bool:
@@ -445,6 +476,7 @@ class VehicleEstimator:
         self._predict(dt, a_used)
         self.t_s = t_s
         # ---- forces on the wheels
+        self._wheel_accel(wheels, dt)
         total_force = self._total_force(a_used, inputs, dt)
         self.force_n = total_force
         self._brake_state(t_s, total_force, inputs)
@@ -459,17 +491,17 @@ class VehicleEstimator:
             readout.mu = share[wheel] / load
             readout.used = False
         # ---- speed: the reference wheels, chi-square gated
-        for wheel in self.reference_wheels:
-            if wheel in wheels:
-                self._update_speed(wheel, wheels[wheel])
+        present = [w for w in self.reference_wheels if w in wheels]
+        for wheel in present:
+            self._update_speed(wheel, wheels[wheel])
+        self._gate_lockout(t_s, wheels, present)
         v = self.v_m_s
         for wheel, speed in wheels.items():
             circ = self.radius_ratio[wheel] * speed
             self.wheels[wheel].slip = (circ - v) / max(abs(v), abs(circ), 0.1)
-        # ---- radius calibration while coasting
-        coasting = (not self.braking and abs(total_force) / (profile.mass_kg * GRAVITY_M_S2)
-                    < cfg.calib_max_mu and v > cfg.calib_min_speed_m_s)  # fmt: skip
-        if coasting and dt > 0:
+        # ---- radius calibration at small force (cruise, coasting)
+        gentle = all(abs(r.mu) < cfg.calib_max_mu for r in self.wheels.values())
+        if not self.braking and gentle and v > cfg.calib_min_speed_m_s and dt > 0:
             self._calibrate(wheels, dt)
         # ---- theta
         if v >= cfg.min_speed_m_s:
@@ -514,7 +546,11 @@ class VehicleEstimator:
             self.rejected_wheels.append(wheel)
             return
         k0 = P[0][0] * hv / s
-        k1 = P[0][1] * hv / s
+        # while every wheel is braked their slip grows with the braking (ABS: 5-15 %); the
+        # wheels then say little about the accelerometer's bias + grade, and taking their
+        # drift as bias would carry the braking slip into v after the braking (a suboptimal
+        # gain K = [k0, 0]: the Joseph form below keeps P right for any gain)
+        k1 = 0.0 if self.braking else P[0][1] * hv / s
         self.v_m_s += k0 * e
         self.bias_m_s2 += k1 * e  # b is seen only through P01 (v' = a_x - b makes it < 0)
         # Joseph form for H = [hv, 0]: P = (I - K H) P (I - K H)^T + K r K^T
@@ -528,6 +564,42 @@ class VehicleEstimator:
         n01 = t00 * a10 + t01 * a11 + k0 * k1 * r
         n11 = t10 * a10 + t11 * a11 + k1 * k1 * r
         self.P = [[n00, n01], [n01, n11]]
+
+    def _gate_lockout(self, t_s: float, wheels: dict[Wheel, float], present: list[Wheel]) -> None:
+        """A speed estimate that drifted beyond the gate (the accelerometer bridging a long ABS
+        braking on ice, its bias off) would reject every reference wheel from then on and drift
+        further: once every present reference wheel has been rejected for ``relock_s`` outside
+        a braking, and they agree with each other, v restarts from them (counted)."""
+        cfg = self.config
+        if not present or len([w for w in present if w in self.rejected_wheels]) < len(present):
+            self._locked_out_since = None
+            return
+        if self.braking:
+            return
+        if self._locked_out_since is None:
+            self._locked_out_since = t_s
+            return
+        speeds = [self.radius_ratio[w] * wheels[w] for w in present]
+        mean = sum(speeds) / len(speeds)
+        agree = max(speeds) - min(speeds) <= 0.02 * max(abs(mean), 1.0)
+        if t_s - self._locked_out_since >= cfg.relock_s and agree:
+            self.v_m_s = mean
+            self.P = [[cfg.wheel_noise_var * 4.0, 0.0], [0.0, self.P[1][1] + 0.05]]
+            self.counters.speed_relocks += 1
+            self._locked_out_since = None
+
+    def _wheel_accel(self, wheels: dict[Wheel, float], dt: float) -> None:
+        """Each wheel's circumferential acceleration, smoothed over ``wheel_accel_tau_s`` (for
+        the torque that spins the wheel up, J w' / r^2, between a drive force and the tyre)."""
+        last = self._last_wheels
+        if dt > 0:
+            alpha = min(1.0, dt / self.config.wheel_accel_tau_s)
+            for wheel, speed in wheels.items():
+                if wheel in last:
+                    rate = (speed - last[wheel]) / dt
+                    old = self.wheel_accel_m_s2[wheel]
+                    self.wheel_accel_m_s2[wheel] = old + alpha * (rate - old)
+        self._last_wheels = dict(wheels)
 
     def _total_force(self, accel: float | None, inputs: VehicleInputs, dt: float) -> float:
         """Net longitudinal tyre force of all wheels, N (positive drives)."""
@@ -543,10 +615,22 @@ class VehicleEstimator:
         drive = inputs.drive_force_n
         if drive is None or not math.isfinite(drive):
             return force_ma
-        if not self.braking:  # F_drv and m a both measure the driven axle: learn the offset
+        # F_drv is the force the engine puts at the wheels; the tyres get it less what spins the
+        # driven wheels up, sum J w_i' / r_i^2 (a flaring wheel on ice: hundreds of N)
+        spin = sum(
+            p.wheel_inertia_kg_m2 * self.wheel_accel_m_s2[w] / p.wheel_radius(w) ** 2
+            for w in self.driven_wheels
+        )
+        tyre_drv = drive - spin
+        # F_drv and m a both measure the driven axle's force while the engine drives and no
+        # brake acts (the brake's pressure decays after the pedal: F_drv 0 then is no offset)
+        last_brake = self._last_braking_s
+        quiet = last_brake is None or (self.t_s or 0.0) - last_brake > cfg.brake_settle_s
+        if not self.braking and quiet and drive > 0.0:
             alpha = min(1.0, dt / cfg.force_offset_tau_s)
-            self.force_offset_n += alpha * ((drive - force_ma) - self.force_offset_n)
-            return drive - self.force_offset_n
+            self.force_offset_n += alpha * ((tyre_drv - force_ma) - self.force_offset_n)
+        if not self.braking:
+            return tyre_drv - self.force_offset_n
         return force_ma
 
     def _brake_state(self, t_s: float, force: float, inputs: VehicleInputs) -> None:
@@ -572,6 +656,8 @@ class VehicleEstimator:
             self._stuck_since = None
         pedal = bool(pressed) and self.brake_signal_ok
         self.braking = (pedal and force < 0) or decel > cfg.engine_brake_max_m_s2
+        if self.braking or (inputs.brake_pressure or 0.0) > 0.0:
+            self._last_braking_s = t_s
 
     def _force_shares(self, force: float) -> dict[Wheel, float]:
         shares = dict.fromkeys(Wheel, 0.0)
@@ -590,10 +676,18 @@ class VehicleEstimator:
         ref = [wheels[w] for w in self.reference_wheels if w in wheels]
         if len(ref) < len(self.reference_wheels) or any(s <= 0 for s in wheels.values()):
             return
-        ref_speed = sum(ref) / len(ref)
-        alpha = min(1.0, dt / cfg.calib_tau_s)
+        # k_i w_i = v (1 + s_i): the ratio a wheel needs is w_ref (1 + s_i) / ((1 + s_ref) w_i),
+        # with the small-slip predictions s = mu / C0 (a driven wheel at 100 km/h carries mu
+        # 0.05-0.08 for the drag: 0.1-0.2 % of slip, the size of the residual that matters)
+        s_ref = sum(self.wheels[w].mu for w in self.reference_wheels) / len(ref) / self.c0
+        ref_speed = sum(ref) / len(ref) / (1.0 + s_ref)
+        # a running mean until calib_tau_s of samples (from the first seconds on, not 20 s
+        # late), then exponentially weighted
+        base = min(1.0, dt / min(cfg.calib_tau_s, self.calibrated_s + dt))
         for wheel, speed in wheels.items():
-            ratio = ref_speed / speed
+            s_pred = self.wheels[wheel].mu / self.c0
+            ratio = ref_speed * (1.0 + s_pred) / speed
+            alpha = base / (1.0 + (s_pred / cfg.calib_slip_half) ** 2)
             old = self.radius_ratio[wheel]
             self.radius_ratio[wheel] = old + alpha * (ratio - old)
             self.radius_var[wheel] = max(
@@ -712,3 +806,6 @@ class VehicleEstimator:
         post -= post.max()
         new = np.exp(post)
         grid.weights = new / new.sum()
+        self._memo_values = {}
+        if self.last_excited_s == self.t_s:
+            self.excited_class = self.road_class
