@@ -1,5 +1,5 @@
 """The compiled signal layouts (roadest_can.protocol.layout) give cantools' values to the last bit,
-for little-endian and big-endian (Motorola) messages, in the generated and the unpacker form."""
+for little-endian and big-endian (Motorola) messages: the kernels' unpacker, the one decode path."""
 
 from __future__ import annotations
 
@@ -10,8 +10,8 @@ import random
 import cantools
 import pytest
 
-from roadest_can.protocol import layout
 from roadest_can.kernels.unpack import FieldPacker, FieldUnpacker
+from roadest_can.protocol import layout
 from roadest_can.resources import data_root
 
 TOYOTA = data_root() / "dbc" / "vehicles" / "toyota_nodsu_pt_generated.dbc"
@@ -23,12 +23,12 @@ def toyota() -> cantools.database.can.Database:
     return cantools.database.load_file(str(TOYOTA), strict=False)
 
 
-def _both_forms(message, names):
-    """The generated straight-line code and the unpacker loop for ``names`` (one byte order)."""
+def _unpacker(message, names):
+    """The unpacker for ``names`` (one byte order) built straight from the layout's specs."""
     big = message.get_signal_by_name(names[0]).byte_order == "big_endian"
     specs = layout._field_specs(message, names, big)
     assert specs is not None, (message.name, names)
-    return layout._generated(specs, big), FieldUnpacker(specs, big)
+    return FieldUnpacker(specs, big)
 
 
 @pytest.mark.parametrize("name", ["WHEEL_SPEEDS", "KINEMATICS", "BRAKE_MODULE", "SPEED", "ENG2F41"])
@@ -40,7 +40,7 @@ def test_big_endian_inputs_of_the_rav4_map_decode_as_cantools(toyota, name) -> N
     rng = random.Random(16)
     payloads = [rng.randbytes(message.length) for _ in range(500)]
     payloads += [bytes(message.length), b"\xff" * message.length]
-    for values in _both_forms(message, names):
+    for values in (_unpacker(message, names), layout.compile_values(message, names)):
         for payload in payloads:
             reference = message.decode(payload, decode_choices=False)
             got = values(payload)
