@@ -40,9 +40,15 @@ from roadest_can.kernels.candump import (
 from roadest_can.outfile import AtomicFile
 
 __all__ = [
-    "CANDUMP_SUFFIXES", "CandumpWriter", "LogLineError", "LogStats", "format_line", "iter_candump",
-    "iter_log", "parse_line",
-]  # fmt: skip
+    "CANDUMP_SUFFIXES",
+    "CandumpWriter",
+    "LogLineError",
+    "LogStats",
+    "format_line",
+    "iter_candump",
+    "iter_log",
+    "parse_line",
+]
 
 
 def _check_log_file(path: Path) -> None:

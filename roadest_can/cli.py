@@ -132,8 +132,11 @@ def main(argv: list[str] | None = None) -> int:
         if args.verbose >= 2:
             raise
         text = " ".join(str(exc).split()) or "no detail"
-        print(f"{prog}: internal error: {type(exc).__name__}: {text} (rerun with -vv for the "
-              "traceback)", file=sys.stderr)  # fmt: skip
+        print(
+            f"{prog}: internal error: {type(exc).__name__}: {text} (rerun with -vv for the "
+            "traceback)",
+            file=sys.stderr,
+        )
         return 1
 
 

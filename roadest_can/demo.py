@@ -155,7 +155,7 @@ def run_demo(
             "truth": len(rec.truth),
             "estimates": len(rec.estimate),
             "undecodable": rec.bad_frames,
-        },  # fmt: skip
+        },
         "ecu": ecu_counts,
         "gateway": daemon.final_stats or daemon.stats_line(),
         "statuses": _status_counts(rec),
@@ -178,8 +178,13 @@ def _view(rec: Recording, stop: threading.Event) -> None:
             t, theta, _ = rec.truth[-1]
             _, est, v, status = rec.estimate[-1]
             bar = "#" * int(round(est * 10))
-            print(f"\rt={t:5.1f} s  theta true {theta:5.3f}  est {est:5.3f}  v {v:5.1f} m/s  "
-                  f"{status:<14} {bar:<30}", end="", file=sys.stderr, flush=True)  # fmt: skip
+            print(
+                f"\rt={t:5.1f} s  theta true {theta:5.3f}  est {est:5.3f}  v {v:5.1f} m/s  "
+                f"{status:<14} {bar:<30}",
+                end="",
+                file=sys.stderr,
+                flush=True,
+            )
 
 
 def _plot(rec: Recording, scenario: Scenario, path: Path) -> None:

@@ -11,9 +11,18 @@ import can
 
 #: the attributes of a :class:`Frame`, in constructor order
 FIELDS = (
-    "timestamp", "arbitration_id", "data", "is_extended_id", "is_fd", "is_remote_frame",
-    "is_error_frame", "channel", "bitrate_switch", "error_state_indicator", "dlc",
-)  # fmt: skip
+    "timestamp",
+    "arbitration_id",
+    "data",
+    "is_extended_id",
+    "is_fd",
+    "is_remote_frame",
+    "is_error_frame",
+    "channel",
+    "bitrate_switch",
+    "error_state_indicator",
+    "dlc",
+)
 
 
 class Frame:
@@ -55,10 +64,18 @@ class Frame:
 
     def _fields(self) -> tuple[object, ...]:
         return (
-            self.timestamp, self.arbitration_id, self.data, self.is_extended_id, self.is_fd,
-            self.is_remote_frame, self.is_error_frame, self.channel, self.bitrate_switch,
-            self.error_state_indicator, self.dlc,
-        )  # fmt: skip
+            self.timestamp,
+            self.arbitration_id,
+            self.data,
+            self.is_extended_id,
+            self.is_fd,
+            self.is_remote_frame,
+            self.is_error_frame,
+            self.channel,
+            self.bitrate_switch,
+            self.error_state_indicator,
+            self.dlc,
+        )
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, Frame):

@@ -52,10 +52,16 @@ class LogKind(enum.Enum):
 
 
 _BY_SUFFIX = {
-    ".log": LogKind.CANDUMP, ".txt": LogKind.CANDUMP, ".candump": LogKind.CANDUMP,
-    ".asc": LogKind.ASC, ".blf": LogKind.BLF, ".trc": LogKind.TRC, ".mf4": LogKind.MF4,
-    ".csv": LogKind.CSV, ".db": LogKind.SQLITE,
-}  # fmt: skip
+    ".log": LogKind.CANDUMP,
+    ".txt": LogKind.CANDUMP,
+    ".candump": LogKind.CANDUMP,
+    ".asc": LogKind.ASC,
+    ".blf": LogKind.BLF,
+    ".trc": LogKind.TRC,
+    ".mf4": LogKind.MF4,
+    ".csv": LogKind.CSV,
+    ".db": LogKind.SQLITE,
+}
 
 #: known log suffixes, also after ``.gz`` (what a directory scan picks up)
 LOG_SUFFIXES = frozenset(_BY_SUFFIX)
@@ -155,10 +161,14 @@ def open_text(path: str | Path, fmt: LogFormat) -> TextIO:
 
 #: python-can's reader class of each kind (an attribute of ``can``)
 READERS: dict[LogKind, str] = {
-    LogKind.CANDUMP: "CanutilsLogReader", LogKind.ASC: "ASCReader", LogKind.BLF: "BLFReader",
-    LogKind.TRC: "TRCReader", LogKind.MF4: "MF4Reader", LogKind.CSV: "CSVReader",
+    LogKind.CANDUMP: "CanutilsLogReader",
+    LogKind.ASC: "ASCReader",
+    LogKind.BLF: "BLFReader",
+    LogKind.TRC: "TRCReader",
+    LogKind.MF4: "MF4Reader",
+    LogKind.CSV: "CSVReader",
     LogKind.SQLITE: "SqliteReader",
-}  # fmt: skip
+}
 
 
 def iter_messages(path: str | Path, fmt: LogFormat) -> Iterator[can.Message]:

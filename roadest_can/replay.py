@@ -43,8 +43,18 @@ from roadest_can.pickling import reduce_dataclass
 
 log = logging.getLogger(__name__)
 
-CSV_FIELDS = ("t_s", "theta", "theta_std", "mu_max", "v_est_m_s", "omega_est_rad_s",
-              "friction_force_n", "slip", "innovation", "status")  # fmt: skip
+CSV_FIELDS = (
+    "t_s",
+    "theta",
+    "theta_std",
+    "mu_max",
+    "v_est_m_s",
+    "omega_est_rad_s",
+    "friction_force_n",
+    "slip",
+    "innovation",
+    "status",
+)
 #: s; a gap between frames longer than this ends a segment (no output for it, estimator restarts)
 DEFAULT_MAX_GAP_S = 10.0
 #: s; a frame stamped this much before the newest one starts a new segment (less: out of order)
@@ -96,16 +106,20 @@ class ReplayReport:
         text = f"{self.segments} segment{'s' if self.segments != 1 else ''}"
         breaks = []
         if self.gaps:
-            breaks.append(f"{self.gaps} gap{'s' if self.gaps != 1 else ''} without output, "
-                          f"longest {self.longest_gap_s:.1f} s")  # fmt: skip
+            breaks.append(
+                f"{self.gaps} gap{'s' if self.gaps != 1 else ''} without output, "
+                f"longest {self.longest_gap_s:.1f} s"
+            )
         if self.steps_back:
             breaks.append(f"{self.steps_back} step{'s' if self.steps_back != 1 else ''} back")
         if breaks:
             text += f" ({'; '.join(breaks)})"
         if self.bad_timestamps:
-            text += (f", {self.bad_timestamps} frame{'s' if self.bad_timestamps != 1 else ''} "
-                     f"with a timestamp that is not a time skipped (first at line "
-                     f"{self.first_bad_timestamp_line})")  # fmt: skip
+            text += (
+                f", {self.bad_timestamps} frame{'s' if self.bad_timestamps != 1 else ''} "
+                f"with a timestamp that is not a time skipped (first at line "
+                f"{self.first_bad_timestamp_line})"
+            )
         return text
 
     def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
@@ -147,8 +161,19 @@ def replay(
     out = CandumpWriter(out_path, channel)
     csv_out = AtomicFile(csv_path, newline="") if csv_path is not None else None
     try:
-        report = _run(core, period, itertools.chain((first,), frames), stats, out, csv_out,
-                      channel, merge, progress, max_gap_s, started)  # fmt: skip
+        report = _run(
+            core,
+            period,
+            itertools.chain((first,), frames),
+            stats,
+            out,
+            csv_out,
+            channel,
+            merge,
+            progress,
+            max_gap_s,
+            started,
+        )
         if report.accepted + sum(report.rejected.values()) == 0:
             raise _nothing_to_replay(in_path, report, core.gate.can_filters())
     except BaseException:
@@ -283,10 +308,17 @@ def _run(
 
 def _csv_row(est: Estimate) -> list[str]:
     return [
-        f"{est.t_s:.6f}", f"{est.theta:.6f}", f"{est.theta_std:.6f}", f"{est.mu_max:.6f}",
-        f"{est.v_est_m_s:.6f}", f"{est.omega_est_rad_s:.6f}", f"{est.friction_force_n:.6f}",
-        f"{est.slip:.6f}", f"{est.innovation:.6f}", est.status.name,
-    ]  # fmt: skip
+        f"{est.t_s:.6f}",
+        f"{est.theta:.6f}",
+        f"{est.theta_std:.6f}",
+        f"{est.mu_max:.6f}",
+        f"{est.v_est_m_s:.6f}",
+        f"{est.omega_est_rad_s:.6f}",
+        f"{est.friction_force_n:.6f}",
+        f"{est.slip:.6f}",
+        f"{est.innovation:.6f}",
+        est.status.name,
+    ]
 
 
 def stderr_progress(frames: int, log_s: float) -> None:

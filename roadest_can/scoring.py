@@ -127,10 +127,13 @@ class CarScorer:
     def score(self, from_s: float | None = None, until_s: float | None = None) -> CarScore:
         truth = sorted(self.truth, key=lambda p: p[0])
         est = sorted(
-            (p for p in self.estimates
-             if (from_s is None or p[0] >= from_s) and (until_s is None or p[0] <= until_s)),
+            (
+                p
+                for p in self.estimates
+                if (from_s is None or p[0] >= from_s) and (until_s is None or p[0] <= until_s)
+            ),
             key=lambda p: p[0],
-        )  # fmt: skip
+        )
         times = [t for t, _ in truth]
         scored = ok_s = right = within = false_low = low_exc = missed = 0.0
         v_err2 = v_time = 0.0

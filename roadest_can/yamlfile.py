@@ -41,10 +41,11 @@ class StrictLoader(yaml.SafeLoader):
                 continue  # unhashable: the base class reports it with its position
             if first is not None:
                 raise yaml.constructor.ConstructorError(
-                    None, None,
+                    None,
+                    None,
                     f"duplicate key {key!r} (first at line {first + 1})",
                     key_node.start_mark,
-                )  # fmt: skip
+                )
             seen[key] = key_node.start_mark.line
         return super().construct_mapping(node, deep)
 

@@ -134,9 +134,15 @@ class Controllers:
         abs_active = self._abs(v_m_s, slips, dt)
         brake = [g * p for g, p in zip(self.gain, self.wheel_bar, strict=True)]
         return Actuation(
-            drive, brake, self.force_n, self.master_bar, list(self.wheel_bar),
-            braking, abs_active, tcs_active,
-        )  # fmt: skip
+            drive,
+            brake,
+            self.force_n,
+            self.master_bar,
+            list(self.wheel_bar),
+            braking,
+            abs_active,
+            tcs_active,
+        )
 
     def _abs(self, v_m_s: float, slips: Sequence[float], dt: float) -> bool:
         cfg = self.abs

@@ -159,10 +159,14 @@ class CarFrames:
         if s.accel_noise_m_s2:
             ax += s.accel_noise_m_s2 * float(self.rng.standard_normal())
         ay = s.accel_noise_m_s2 * float(self.rng.standard_normal()) if s.accel_noise_m_s2 else 0.0
-        data = self._encode(KINEMATICS_ID, {
-            "ACCEL_X": min(max(ax, -18.3), 18.3), "ACCEL_Y": min(max(ay, -18.3), 18.3),
-            "YAW_RATE": 0.0,
-        })  # fmt: skip
+        data = self._encode(
+            KINEMATICS_ID,
+            {
+                "ACCEL_X": min(max(ax, -18.3), 18.3),
+                "ACCEL_Y": min(max(ay, -18.3), 18.3),
+                "YAW_RATE": 0.0,
+            },
+        )
         return _with_checksum(KINEMATICS_ID, data)
 
     def brake_module(self, snap: Snapshot) -> bytes:
@@ -170,10 +174,14 @@ class CarFrames:
         pressed = snap.actuation.pedal_braking and bar >= BRAKE_PRESSED_BAR
         for fault in self._faults(FaultKind.BRAKE_STUCK, snap.t_s):
             pressed = bool(fault.value)
-        return self._encode(BRAKE_MODULE_ID, {
-            "BRAKE_PRESSURE": min(round(bar), 511), "BRAKE_POSITION": min(round(bar * 2.0), 511),
-            "BRAKE_PRESSED": int(pressed),
-        })  # fmt: skip
+        return self._encode(
+            BRAKE_MODULE_ID,
+            {
+                "BRAKE_PRESSURE": min(round(bar), 511),
+                "BRAKE_POSITION": min(round(bar * 2.0), 511),
+                "BRAKE_PRESSED": int(pressed),
+            },
+        )
 
     def speed(self, snap: Snapshot) -> bytes:
         good = [v for i, v in enumerate(self._last_kmh) if i not in self._faulty]
@@ -203,18 +211,30 @@ class CarFrames:
 
     def sim_truth_car(self, snap: Snapshot) -> bytes:
         a = snap.actuation
-        return self._truth(SIM_TRUTH_CAR_ID, {
-            "road_class": self.run.road_class(snap.theta_front).value,
-            "theta_front": min(snap.theta_front, 16.0), "theta_rear": min(snap.theta_rear, 16.0),
-            "v_fine": min(max(snap.v_m_s, 0.0), 131.0), "abs_active": int(a.abs_active),
-            "tcs_active": int(a.tcs_active), "braking": int(a.pedal_braking),
-        })  # fmt: skip
+        return self._truth(
+            SIM_TRUTH_CAR_ID,
+            {
+                "road_class": self.run.road_class(snap.theta_front).value,
+                "theta_front": min(snap.theta_front, 16.0),
+                "theta_rear": min(snap.theta_rear, 16.0),
+                "v_fine": min(max(snap.v_m_s, 0.0), 131.0),
+                "abs_active": int(a.abs_active),
+                "tcs_active": int(a.tcs_active),
+                "braking": int(a.pedal_braking),
+            },
+        )
 
     def sim_truth_tyre(self, snap: Snapshot) -> bytes:
         slips = [min(max(s, -1.0), 1.0) for s in snap.slip]
         mu = self.run.mu_used(snap)
-        return self._truth(SIM_TRUTH_TYRE_ID, {
-            "mu_used": min(mu, 2.0) if mu == mu else 0.0,
-            "slip_fl": slips[0], "slip_fr": slips[1], "slip_rl": slips[2], "slip_rr": slips[3],
-            "excited": int(self.run.excited(snap)),
-        })  # fmt: skip
+        return self._truth(
+            SIM_TRUTH_TYRE_ID,
+            {
+                "mu_used": min(mu, 2.0) if mu == mu else 0.0,
+                "slip_fl": slips[0],
+                "slip_fr": slips[1],
+                "slip_rl": slips[2],
+                "slip_rr": slips[3],
+                "excited": int(self.run.excited(snap)),
+            },
+        )

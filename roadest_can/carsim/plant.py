@@ -91,11 +91,9 @@ def car_params(profile: VehicleProfile, radius_error: Sequence[float] = (0.0,) *
         profile.wheel_radius(w) * (1.0 + e) for w, e in zip(WHEELS, radius_error, strict=True)
     )
     tyre = tuple(
-        dataclasses.replace(
-            profile.wheel_params(w), r=r, m=1.0, J=1.0, Fn=1.0, sigma_omega=0.0
-        )
+        dataclasses.replace(profile.wheel_params(w), r=r, m=1.0, J=1.0, Fn=1.0, sigma_omega=0.0)
         for w, r in zip(WHEELS, radii, strict=True)
-    )  # fmt: skip
+    )
     return CarParams(
         mass_kg=profile.mass_kg,
         radius_m=radii,
@@ -171,9 +169,13 @@ class CarPlant:
         fn, total = self._loads(f, rolling + drag)
         resist = rolling + drag + self._grade_n
         return Forces(
-            fn, [fn[i] * f[i] for i in range(N_WHEELS)], rolling, drag, self._grade_n,
+            fn,
+            [fn[i] * f[i] for i in range(N_WHEELS)],
+            rolling,
+            drag,
+            self._grade_n,
             (total - resist) / p.mass_kg,
-        )  # fmt: skip
+        )
 
     def resistances(self, v: float) -> tuple[float, float]:
         """(rolling resistance, aerodynamic drag) at speed ``v``, N."""

@@ -114,12 +114,19 @@ class CarRun:
         forces = p.current_forces(theta)
         true_speed = [w * r for w, r in zip(p.omega, self.params.radius_m, strict=True)]
         return Snapshot(
-            t_s=p.t_s, v_m_s=p.v, x_m=p.x_m, accel_m_s2=forces.accel_m_s2,
-            omega_rad_s=tuple(p.omega), z_m=tuple(p.z), theta=theta, grade_rad=p.grade_rad,
+            t_s=p.t_s,
+            v_m_s=p.v,
+            x_m=p.x_m,
+            accel_m_s2=forces.accel_m_s2,
+            omega_rad_s=tuple(p.omega),
+            z_m=tuple(p.z),
+            theta=theta,
+            grade_rad=p.grade_rad,
             slip=tuple(slip(w, p.v) for w in true_speed),
-            normal_load_n=tuple(forces.normal_load_n), tyre_force_n=tuple(forces.tyre_force_n),
+            normal_load_n=tuple(forces.normal_load_n),
+            tyre_force_n=tuple(forces.tyre_force_n),
             actuation=self.actuation,
-        )  # fmt: skip
+        )
 
     def road_class(self, theta: float) -> RoadClass:
         return classify_theta(theta, self.profile.tyre.mu_s)

@@ -184,8 +184,11 @@ class Phase:
             ) from None
         if not self.for_s > 0:
             raise ConfigError("scenario", "for_s", "must be > 0")
-        need = {Action.CRUISE: "speed_kmh", Action.ACCELERATE: "accel_m_s2",
-                Action.BRAKE: "decel_m_s2"}.get(action)  # fmt: skip
+        need = {
+            Action.CRUISE: "speed_kmh",
+            Action.ACCELERATE: "accel_m_s2",
+            Action.BRAKE: "decel_m_s2",
+        }.get(action)
         if need is not None and getattr(self, need) is None:
             raise ConfigError("scenario", need, f"a {self.action} phase needs it")
         for key in ("speed_kmh", "accel_m_s2", "decel_m_s2"):
@@ -231,8 +234,14 @@ class Bus:
     truth_hz: float = 100.0  #: SimTruth 0x7F0 and SimTruthCar 0x7F1
 
     def __post_init__(self) -> None:
-        for key in ("wheel_speeds_hz", "kinematics_hz", "brake_module_hz", "speed_hz",
-                    "drive_force_hz", "truth_hz"):  # fmt: skip
+        for key in (
+            "wheel_speeds_hz",
+            "kinematics_hz",
+            "brake_module_hz",
+            "speed_hz",
+            "drive_force_hz",
+            "truth_hz",
+        ):
             value = getattr(self, key)
             if not 0 < value <= 1000:
                 raise ConfigError("scenario", key, f"must be in (0, 1000] Hz, got {value}")
@@ -278,9 +287,16 @@ class Actuators:
     cruise_gain_1_s: float = 0.6  #: 1/s, speed controller: m/s^2 per m/s of speed error
 
     def __post_init__(self) -> None:
-        for key in ("max_drive_force_n", "max_power_w", "engine_lag_s", "brake_lag_s",
-                    "brake_gain_front_nm_bar", "brake_gain_rear_nm_bar", "max_pressure_bar",
-                    "cruise_gain_1_s"):  # fmt: skip
+        for key in (
+            "max_drive_force_n",
+            "max_power_w",
+            "engine_lag_s",
+            "brake_lag_s",
+            "brake_gain_front_nm_bar",
+            "brake_gain_rear_nm_bar",
+            "max_pressure_bar",
+            "cruise_gain_1_s",
+        ):
             if not getattr(self, key) > 0:
                 raise ConfigError("scenario", key, "must be > 0")
 
@@ -328,8 +344,11 @@ class Fault:
             raise ConfigError("scenario", "message", f"drop (only) needs one of {DROPPABLE}")
         valued = kind in (FaultKind.BRAKE_STUCK, FaultKind.ACCEL_OFFSET)
         if valued != (self.value is not None):
-            raise ConfigError("scenario", "value", f"{self.kind} needs value" if valued
-                              else f"{self.kind} takes no value")  # fmt: skip
+            raise ConfigError(
+                "scenario",
+                "value",
+                f"{self.kind} needs value" if valued else f"{self.kind} takes no value",
+            )
         if kind is FaultKind.BRAKE_STUCK and self.value not in (0.0, 1.0):
             raise ConfigError("scenario", "value", "brake_stuck value must be 0 or 1")
 
@@ -401,8 +420,9 @@ def car_scenario_from_mapping(mapping: Any, source: str | Path) -> CarScenario:
         raise ConfigError(source, "source", "unknown key (set from the file's path)")
     for key in _REQUIRED:
         if key not in mapping:
-            raise ConfigError(source, key, "missing (a car scenario declares: "
-                              + ", ".join(_REQUIRED) + ")")  # fmt: skip
+            raise ConfigError(
+                source, key, "missing (a car scenario declares: " + ", ".join(_REQUIRED) + ")"
+            )
     values = dict(mapping)
     values.setdefault("name", Path(source).stem)
     values["source"] = str(source)

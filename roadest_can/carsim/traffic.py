@@ -121,10 +121,15 @@ def generate(
                 heapq.heappush(heap, (due + period, seq, frame_id, period, static))
                 data = static
                 stamp = due + float(rng.uniform(0.0, min(FOREIGN_JITTER_S, t_next - due)))
-            batch.append(can.Message(
-                timestamp=start_time_s + stamp, arbitration_id=frame_id, is_extended_id=False,
-                data=data, channel=channel,
-            ))  # fmt: skip
+            batch.append(
+                can.Message(
+                    timestamp=start_time_s + stamp,
+                    arbitration_id=frame_id,
+                    is_extended_id=False,
+                    data=data,
+                    channel=channel,
+                )
+            )
         batch.sort(key=lambda m: m.timestamp)
         yield from batch
         if k < n_steps:

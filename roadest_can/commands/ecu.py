@@ -40,9 +40,10 @@ log = logging.getLogger(__name__)
 
 def add_subparser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     parser = subparsers.add_parser(
-        "ecu", help="virtual ECU: play a scenario's wheel frames onto a bus or into a candump log",
+        "ecu",
+        help="virtual ECU: play a scenario's wheel frames onto a bus or into a candump log",
         description=__doc__,
-    )  # fmt: skip
+    )
     parser.add_argument("--scenario", default="paper", help="scenario name or YAML path")
     parser.add_argument("--bus", default="socketcan:vcan0", help="INTERFACE:CHANNEL (real time)")
     parser.add_argument("--log", metavar="OUT.log", help="write a candump -L log instead, fast")
@@ -63,18 +64,26 @@ def add_subparser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser
     )
     parser.add_argument("--channel", default=None, help="channel name written into --log")
     parser.add_argument(
-        "--max-late", type=nonneg_float, default=0.005, metavar="S",
+        "--max-late",
+        type=nonneg_float,
+        default=0.005,
+        metavar="S",
         help="skip a frame the player is more than this late for (default 5 ms; raise it on a "
         "slow or emulated machine)",
-    )  # fmt: skip
+    )
     faults = parser.add_argument_group("fault injection (fractions of input frames)")
     faults.add_argument("--drop", type=fraction, default=0.0)
     faults.add_argument("--corrupt-crc", type=fraction, default=0.0)
     faults.add_argument("--skip-counter", type=fraction, default=0.0)
     faults.add_argument("--repeat-counter", type=fraction, default=0.0)
     faults.add_argument("--freeze-omega", nargs=2, type=nonneg_float, metavar=("FROM_S", "UNTIL_S"))
-    faults.add_argument("--foreign-load", type=frame_rate, default=0.0, metavar="FPS",
-                        help="foreign frames per second")  # fmt: skip
+    faults.add_argument(
+        "--foreign-load",
+        type=frame_rate,
+        default=0.0,
+        metavar="FPS",
+        help="foreign frames per second",
+    )
     faults.add_argument("--fault-seed", type=seed, default=FaultConfig.seed)
     parser.set_defaults(func=run)
 
@@ -130,8 +139,14 @@ def run_car(args: argparse.Namespace) -> int:
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     signal.signal(signal.SIGINT, lambda *_: stop.set())
     try:
-        log.info("virtual car ECU playing %s (%s) on %s (%.1f s, %d frames)", scenario.name,
-                 profile.name, args.bus, scenario.duration_s, len(playlist))  # fmt: skip
+        log.info(
+            "virtual car ECU playing %s (%s) on %s (%.1f s, %d frames)",
+            scenario.name,
+            profile.name,
+            args.bus,
+            scenario.duration_s,
+            len(playlist),
+        )
         counts = play_realtime(playlist, bus, stop, max_late_s=args.max_late)
     finally:
         bus.shutdown()
@@ -151,8 +166,9 @@ def run(args: argparse.Namespace) -> int:
     if args.freeze_omega is not None:
         begin_s, end_s = args.freeze_omega
         if not begin_s < end_s:
-            raise UsageError("--freeze-omega", f"FROM_S must be before UNTIL_S, got {begin_s:g} "
-                             f"{end_s:g}")  # fmt: skip
+            raise UsageError(
+                "--freeze-omega", f"FROM_S must be before UNTIL_S, got {begin_s:g} {end_s:g}"
+            )
         if begin_s >= scenario.duration_s:
             end = f"{scenario.name} ({scenario.duration_s:g} s)"
             raise UsageError(
@@ -168,20 +184,30 @@ def run(args: argparse.Namespace) -> int:
     params = load_vehicle_params(args.vehicle)
     freeze = args.freeze_omega or (None, None)
     faults = FaultConfig(
-        drop_fraction=args.drop, corrupt_crc_fraction=args.corrupt_crc,
-        skip_counter_fraction=args.skip_counter, repeat_counter_fraction=args.repeat_counter,
-        freeze_omega_from_s=freeze[0], freeze_omega_until_s=freeze[1],
-        foreign_load_fps=args.foreign_load, seed=args.fault_seed,
-    )  # fmt: skip
+        drop_fraction=args.drop,
+        corrupt_crc_fraction=args.corrupt_crc,
+        skip_counter_fraction=args.skip_counter,
+        repeat_counter_fraction=args.repeat_counter,
+        freeze_omega_from_s=freeze[0],
+        freeze_omega_until_s=freeze[1],
+        foreign_load_fps=args.foreign_load,
+        seed=args.fault_seed,
+    )
     injector = FaultInjector(faults)
     interface, channel = _split_bus(args.bus)
-    traffic = TrafficConfig(input_rate_hz=args.rate, start_time_s=args.start_time,
-                            channel=args.channel or channel)  # fmt: skip
+    traffic = TrafficConfig(
+        input_rate_hz=args.rate, start_time_s=args.start_time, channel=args.channel or channel
+    )
     frames = generate(scenario, params, traffic, injector=injector)
     if args.log:
         count = write_log(frames, args.log, traffic.channel)
-        log.info("wrote %d frames of %s to %s (faults: %s)", count, scenario.name, args.log,
-                 injector.counts)  # fmt: skip
+        log.info(
+            "wrote %d frames of %s to %s (faults: %s)",
+            count,
+            scenario.name,
+            args.log,
+            injector.counts,
+        )
         return 0
     bus = _open_bus(args.bus, interface, channel)
     # Simulate first, then play: the plant must not have to keep real time itself (in an emulated

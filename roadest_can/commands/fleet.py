@@ -26,21 +26,43 @@ EXTRA_MODULES = ("dask", "distributed", "pandas", "pyarrow", "tqdm", "matplotlib
 
 def add_subparser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     parser = subparsers.add_parser(
-        "fleet", help="replay many logs on Dask into one fleet table", description=__doc__,
+        "fleet",
+        help="replay many logs on Dask into one fleet table",
+        description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
-    )  # fmt: skip
-    parser.add_argument("logs", nargs="+", metavar="LOG_OR_DIR_OR_GLOB",
-                        help="log files, directories (searched recursively) or globs")  # fmt: skip
-    parser.add_argument("--out", required=True, type=Path, metavar="DIR",
-                        help="output directory (per-log outputs under DIR/logs/)")  # fmt: skip
+    )
+    parser.add_argument(
+        "logs",
+        nargs="+",
+        metavar="LOG_OR_DIR_OR_GLOB",
+        help="log files, directories (searched recursively) or globs",
+    )
+    parser.add_argument(
+        "--out",
+        required=True,
+        type=Path,
+        metavar="DIR",
+        help="output directory (per-log outputs under DIR/logs/)",
+    )
     where = parser.add_mutually_exclusive_group()
-    where.add_argument("--scheduler", metavar="tcp://HOST:PORT",
-                       help="an existing Dask scheduler (default: a local cluster)")  # fmt: skip
-    where.add_argument("--workers", type=int, default=os.cpu_count() or 1, metavar="N",
-                       help="local cluster worker processes, one thread each "
-                       "(default: one per core)")  # fmt: skip
-    parser.add_argument("--dashboard", default=":8787", metavar="[HOST]:PORT",
-                        help="local cluster dashboard address (default :8787)")  # fmt: skip
+    where.add_argument(
+        "--scheduler",
+        metavar="tcp://HOST:PORT",
+        help="an existing Dask scheduler (default: a local cluster)",
+    )
+    where.add_argument(
+        "--workers",
+        type=int,
+        default=os.cpu_count() or 1,
+        metavar="N",
+        help="local cluster worker processes, one thread each (default: one per core)",
+    )
+    parser.add_argument(
+        "--dashboard",
+        default=":8787",
+        metavar="[HOST]:PORT",
+        help="local cluster dashboard address (default :8787)",
+    )
     add_config_options(parser)
     parser.add_argument("--quiet", action="store_true", help="no progress, address or summary")
     parser.set_defaults(func=run)
@@ -52,9 +74,10 @@ def _require_extra() -> None:
     missing = [m for m in EXTRA_MODULES if importlib.util.find_spec(m) is None]
     if missing:
         raise ConfigError(
-            "fleet", "dependencies",
+            "fleet",
+            "dependencies",
             f"{', '.join(missing)} not installed: pip install 'roadest-can[fleet]'",
-        )  # fmt: skip
+        )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -79,8 +102,9 @@ def run(args: argparse.Namespace) -> int:
     out_dir.mkdir(parents=True, exist_ok=True)
     digest = config_digest(config)
     jobs = [LogJob(source, out_dir, config, digest) for source in sources]
-    spec = ClusterSpec(scheduler=args.scheduler, workers=args.workers,
-                       dashboard_address=args.dashboard)  # fmt: skip
+    spec = ClusterSpec(
+        scheduler=args.scheduler, workers=args.workers, dashboard_address=args.dashboard
+    )
     started = time.perf_counter()
     with open_client(spec) as client:
         workers = len(client.scheduler_info()["workers"])

@@ -50,9 +50,11 @@ def add_subparser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser
     parser.add_argument("--out", type=Path, required=True, help="output directory")
     parser.add_argument("--seeds", type=positive_int, default=10, help="noise seeds per noisy run")
     parser.add_argument(
-        "--first-seed", type=seed, default=FIRST_SEED,
+        "--first-seed",
+        type=seed,
+        default=FIRST_SEED,
         help=f"seeds are first-seed, +1, ... (default {FIRST_SEED}: none used for tuning)",
-    )  # fmt: skip
+    )
     parser.add_argument("--quick", action="store_true", help="one seed, no re-tuning (< 60 s)")
     parser.add_argument("--retune", action="store_true", help="re-tune K_I first (minutes)")
     parser.add_argument("--workers", type=positive_int, default=2, help="worker processes")
@@ -90,11 +92,14 @@ def run(args: argparse.Namespace) -> int:
     seeds = 1 if args.quick else args.seeds
     if args.retune:
         table, _ = tune_table(
-            load_scenario("paper"), load_vehicle_params(), noise_grid(), range(5),
+            load_scenario("paper"),
+            load_vehicle_params(),
+            noise_grid(),
+            range(5),
             base=EstimatorConfig(EstimatorKind.PI_EKF, pi_ekf=PiEkfGains(K_I=1.0)),
             workers=args.workers,
             command="roadest-can paper --retune (5 seeds, 13 R)",
-        )  # fmt: skip
+        )
         write_ki_table(table, out / "ki_table.yaml")
     else:
         table = load_ki_table(args.ki_table or config_path("ki_table.yaml"))
@@ -113,9 +118,14 @@ def run(args: argparse.Namespace) -> int:
     }
     write_json(out / "results.json", records, meta)
     write_markdown(
-        out / "results.md", records, claims, command=command, seeds=seed_list, table=table,
+        out / "results.md",
+        records,
+        claims,
+        command=command,
+        seeds=seed_list,
+        table=table,
         figure_files=figure_files,
-    )  # fmt: skip
+    )
     for claim in claims:
         mark = {True: "agrees", False: "DOES NOT AGREE", None: "not measurable"}[claim.holds]
         print(f"[{mark}] {claim.claim}: {claim.measured}")

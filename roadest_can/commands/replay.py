@@ -25,24 +25,31 @@ log = logging.getLogger(__name__)
 
 def add_subparser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     parser = subparsers.add_parser(
-        "replay", help="run the estimator over a candump log (or any python-can log)",
+        "replay",
+        help="run the estimator over a candump log (or any python-can log)",
         description=__doc__,
-    )  # fmt: skip
+    )
     parser.add_argument("log", metavar="IN.log", help="candump -L log (or .asc/.blf/.trc ...)")
     parser.add_argument("--out", required=True, metavar="OUT.log", help="candump log of estimates")
     add_config_options(parser)
     parser.add_argument("--csv", metavar="EST.csv", help="also write the estimates as CSV")
     parser.add_argument("--merge", action="store_true", help="write the input frames to OUT too")
     parser.add_argument(
-        "--max-gap", type=duration_s, default=DEFAULT_MAX_GAP_S, metavar="S",
+        "--max-gap",
+        type=duration_s,
+        default=DEFAULT_MAX_GAP_S,
+        metavar="S",
         help=f"a gap between frames longer than this ends a segment (default {DEFAULT_MAX_GAP_S:g}"
         " s)",
-    )  # fmt: skip
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress or summary")
     # each rejected frame is counted in the summary; logged (rate-limited) only with -v, as are
     # python-can's readers' notes on the lines they skip
-    quiet = {"roadest_can.protocol": logging.ERROR, "roadest_can.gateway": logging.ERROR,
-             "can": logging.ERROR}  # fmt: skip
+    quiet = {
+        "roadest_can.protocol": logging.ERROR,
+        "roadest_can.gateway": logging.ERROR,
+        "can": logging.ERROR,
+    }
     parser.set_defaults(func=run, log_levels=quiet)
 
 
@@ -68,8 +75,15 @@ def run(args: argparse.Namespace) -> int:
     config = config_from_args(args)
     signal.signal(signal.SIGTERM, _interrupted)
     progress = stderr_progress if sys.stderr.isatty() and not args.quiet else None
-    report = replay(args.log, args.out, config, csv_path=args.csv, merge=args.merge,
-                    progress=progress, max_gap_s=args.max_gap)  # fmt: skip
+    report = replay(
+        args.log,
+        args.out,
+        config,
+        csv_path=args.csv,
+        merge=args.merge,
+        progress=progress,
+        max_gap_s=args.max_gap,
+    )
     if progress is not None:
         print(file=sys.stderr)
     if not args.quiet:

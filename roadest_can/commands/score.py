@@ -56,9 +56,13 @@ ROAD_ESTIMATE_ID = frame_id("RoadEstimate")
 ESTIMATOR_STATUS_ID = frame_id("EstimatorStatus")
 ROAD_CONDITION_ID = frame_id("RoadCondition")
 SCORED_IDS = (
-    SIM_TRUTH_ID, SIM_TRUTH_CAR_ID, SIM_TRUTH_TYRE_ID, ROAD_ESTIMATE_ID, ESTIMATOR_STATUS_ID,
+    SIM_TRUTH_ID,
+    SIM_TRUTH_CAR_ID,
+    SIM_TRUTH_TYRE_ID,
+    ROAD_ESTIMATE_ID,
+    ESTIMATOR_STATUS_ID,
     ROAD_CONDITION_ID,
-)  # fmt: skip
+)
 COUNTER_MODULUS = 16  #: the E2E Profile 2 counter of our frames
 #: s, a RoadCondition frame belongs to the RoadEstimate within this of it (both are sent each
 #: 10 ms output tick)
@@ -208,16 +212,19 @@ class ScoreCollector:
 
 def add_subparser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     parser = subparsers.add_parser(
-        "score", help="theta error of RoadEstimate against SimTruth, live or from a log",
+        "score",
+        help="theta error of RoadEstimate against SimTruth, live or from a log",
         description=__doc__,
-    )  # fmt: skip
+    )
     parser.add_argument("log", nargs="?", metavar="FILE.log", help="score a recording instead")
     parser.add_argument("--bus", default="socketcan:vcan0", help="INTERFACE:CHANNEL to listen on")
     parser.add_argument("--duration", type=duration_s, metavar="S", help="listen at most this long")
     parser.add_argument(
-        "--idle", type=duration_s, metavar="S",
+        "--idle",
+        type=duration_s,
+        metavar="S",
         help="stop once SimTruth has been silent this long (after the first one)",
-    )  # fmt: skip
+    )
     parser.add_argument("--json", metavar="OUT", help="also write the report as JSON")
     # python-can's readers' notes on lines they skip: only with -v
     parser.set_defaults(func=run, log_levels={"can": logging.ERROR})

@@ -37,9 +37,13 @@ def add_subparser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser
     )
     parser.add_argument("--scenario", default="paper", help="scenario name or YAML path")
     parser.add_argument(
-        "--R", dest="noise_variances", type=positive_float, nargs="+", metavar="R",
+        "--R",
+        dest="noise_variances",
+        type=positive_float,
+        nargs="+",
+        metavar="R",
         help="noise variances to tune [(rad/s)^2] (default: a log grid 0.001 .. 1)",
-    )  # fmt: skip
+    )
     parser.add_argument(
         "--points", type=positive_int, default=13, help="points of the default R grid"
     )
@@ -97,9 +101,15 @@ def run(args: argparse.Namespace) -> int:
     base = EstimatorConfig(kind=EstimatorKind.PI_EKF, pi_ekf=gains)
     search = GainSearch(args.log10_min, args.log10_max, scan_points=13)
     table, found = tune_table(
-        scenario, params, rs, seeds, base=base, search=search, workers=args.workers,
+        scenario,
+        params,
+        rs,
+        seeds,
+        base=base,
+        search=search,
+        workers=args.workers,
         command=command,
-    )  # fmt: skip
+    )
     write_ki_table(table, out)
     for point, opt in zip(table.points, found, strict=True):
         flag = "  (at the search bound)" if opt.at_bound else ""

@@ -35,8 +35,12 @@ class FaultConfig:
     seed: int = 20261213
 
     def __post_init__(self) -> None:
-        for name in ("drop_fraction", "corrupt_crc_fraction", "skip_counter_fraction",
-                     "repeat_counter_fraction"):  # fmt: skip
+        for name in (
+            "drop_fraction",
+            "corrupt_crc_fraction",
+            "skip_counter_fraction",
+            "repeat_counter_fraction",
+        ):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ConfigError("faults", name, "must be a fraction in [0, 1]")
         if self.foreign_load_fps < 0:

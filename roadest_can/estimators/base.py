@@ -17,9 +17,16 @@ from roadest_can.errors import InvalidInputError
 from roadest_can.estimators.interface import Estimator
 
 __all__ = [
-    "Estimator", "all_finite", "check_kind", "finite", "is_finite", "reset_values",
-    "snapshot_field", "step_inputs", "step_to",
-]  # fmt: skip
+    "Estimator",
+    "all_finite",
+    "check_kind",
+    "finite",
+    "is_finite",
+    "reset_values",
+    "snapshot_field",
+    "step_inputs",
+    "step_to",
+]
 
 
 def finite(name: str, value: float) -> float:

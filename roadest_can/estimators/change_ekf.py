@@ -132,9 +132,14 @@ class ChangeEkf:
         self, t_s: float, omega_rad_s: float, theta: float | None = None, v_m_s: float | None = None
     ) -> None:
         t, v, w, th = reset_values(
-            t_s, omega_rad_s, theta, v_m_s, wheel_radius_m=self.params.r, theta0=self.theta0,
+            t_s,
+            omega_rad_s,
+            theta,
+            v_m_s,
+            wheel_radius_m=self.params.r,
+            theta0=self.theta0,
             theta_bounds=self.theta_bounds,
-        )  # fmt: skip
+        )
         self._t = t
         self._t_meas = t
         self._t_reset = t
@@ -225,9 +230,16 @@ class ChangeEkf:
         # variance would let the noise drag theta along the unidentifiable direction
         q_theta = self.q_theta if self._P[9] < self._p_theta_cap else 0.0
         x, P, g1 = propagate_augmented(
-            self._x, self._P, self._u, self._theta, dt, self.q_c, q_theta, self._model,
+            self._x,
+            self._P,
+            self._u,
+            self._theta,
+            dt,
+            self.q_c,
+            q_theta,
+            self._model,
             self.max_substep_s,
-        )  # fmt: skip
+        )
         self._t = t
         if not (is_covariance4(P) and all_finite(x)):
             self._diverged(self._x[1])
@@ -271,8 +283,10 @@ class ChangeEkf:
         self.divergence_resets += 1
         logger.warning(
             "%s: non-finite or non-PD state at t=%.6f s, reset #%d",
-            self.name, self._t, self.divergence_resets,
-        )  # fmt: skip
+            self.name,
+            self._t,
+            self.divergence_resets,
+        )
         w = omega_rad_s if math.isfinite(omega_rad_s) else 0.0
         self._x = (self.params.r * w, w, 0.0)
         self._P = self._prior_covariance(max(self._P[9], self.p_theta0))
@@ -336,10 +350,18 @@ class ChangeEkf:
         ``P`` is the (v, omega, z) block of the augmented covariance."""
         prior, post = sym4_to_rows(self._P_prior), sym4_to_rows(self._P)
         return UpdateDiagnostics(
-            self._t_update, np.array(self._x_prior), np.array(prior)[:3, :3], self._theta_prior,
-            np.array(self._x), np.array(post)[:3, :3], self._theta, self._innovation, self._S,
-            self._nis, self._gated,
-        )  # fmt: skip
+            self._t_update,
+            np.array(self._x_prior),
+            np.array(prior)[:3, :3],
+            self._theta_prior,
+            np.array(self._x),
+            np.array(post)[:3, :3],
+            self._theta,
+            self._innovation,
+            self._S,
+            self._nis,
+            self._gated,
+        )
 
     @property
     def noise_variance_estimate(self) -> float:

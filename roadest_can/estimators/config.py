@@ -91,8 +91,10 @@ class PiEkfGains:
             raise ConfigError(SOURCE, "K_I", f"must be > 0 (or null for the table), got {self.K_I}")
         if self.paper_sign not in (-1.0, 1.0):
             raise ConfigError(SOURCE, "paper_sign", f"must be -1 or 1, got {self.paper_sign}")
-        _require(SOURCE, (("sensitivity_knee", self.sensitivity_knee, True),
-                          ("q_theta", self.q_theta, False)))  # fmt: skip
+        _require(
+            SOURCE,
+            (("sensitivity_knee", self.sensitivity_knee, True), ("q_theta", self.q_theta, False)),
+        )
 
     def resolved_k_i(self, noise_variance: float) -> float:
         """``K_I``, or the tuned table's value for ``noise_variance`` (log-interpolated)."""
@@ -123,8 +125,14 @@ class AdaptiveEkfGains(AugmentedEkfGains):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        _require(SOURCE, (("gate", self.gate, False), ("window_s", self.window_s, True),
-                          ("q_max", self.q_max, False)))  # fmt: skip
+        _require(
+            SOURCE,
+            (
+                ("gate", self.gate, False),
+                ("window_s", self.window_s, True),
+                ("q_max", self.q_max, False),
+            ),
+        )
 
 
 @dataclass(frozen=True)
@@ -153,12 +161,18 @@ class ChangeEkfGains:
     noise_window_s: float = 2.0  #: s, averaging of the innovation-based R estimate (0: fixed R)
 
     def __post_init__(self) -> None:
-        _require(SOURCE, (
-            ("p_theta0", self.p_theta0, True), ("cusum_threshold", self.cusum_threshold, True),
-            ("p_theta_max", self.p_theta_max, True), ("q_theta", self.q_theta, False),
-            ("cusum_drift", self.cusum_drift, False), ("jump_variance", self.jump_variance, False),
-            ("noise_window_s", self.noise_window_s, False),
-        ))  # fmt: skip
+        _require(
+            SOURCE,
+            (
+                ("p_theta0", self.p_theta0, True),
+                ("cusum_threshold", self.cusum_threshold, True),
+                ("p_theta_max", self.p_theta_max, True),
+                ("q_theta", self.q_theta, False),
+                ("cusum_drift", self.cusum_drift, False),
+                ("jump_variance", self.jump_variance, False),
+                ("noise_window_s", self.noise_window_s, False),
+            ),
+        )
 
 
 @dataclass(frozen=True)
@@ -201,14 +215,18 @@ class EstimatorConfig:
     consistency: ConsistencyChecks = field(default_factory=ConsistencyChecks)
 
     def __post_init__(self) -> None:
-        _require(SOURCE, (
-            ("noise_variance", self.noise_variance, True), ("theta0", self.theta0, True),
-            ("theta_std_ref", self.theta_std_ref, True),
-            ("observability_tau_s", self.observability_tau_s, True),
-            ("max_substep_s", self.max_substep_s, True),
-            ("observability_threshold", self.observability_threshold, False),
-            ("reset_hold_s", self.reset_hold_s, False),
-        ))  # fmt: skip
+        _require(
+            SOURCE,
+            (
+                ("noise_variance", self.noise_variance, True),
+                ("theta0", self.theta0, True),
+                ("theta_std_ref", self.theta_std_ref, True),
+                ("observability_tau_s", self.observability_tau_s, True),
+                ("max_substep_s", self.max_substep_s, True),
+                ("observability_threshold", self.observability_threshold, False),
+                ("reset_hold_s", self.reset_hold_s, False),
+            ),
+        )
         for key, n in (("q_c", 3), ("p0", 3), ("theta_bounds", 2)):
             value = getattr(self, key)
             if len(value) != n:
@@ -319,9 +337,14 @@ def make_monitor(config: EstimatorConfig, theta_bounds: tuple[float, float]) -> 
     """The gateway's consistency monitor for an estimator clamped to ``theta_bounds``."""
     c = config.consistency
     return ConsistencyMonitor(
-        theta_bounds, window_s=c.window_s, nis_limit=c.nis_limit, bias_limit=c.bias_limit,
-        hold_s=c.hold_s, limit_margin=c.limit_margin, gate_nis=c.gate_nis,
-    )  # fmt: skip
+        theta_bounds,
+        window_s=c.window_s,
+        nis_limit=c.nis_limit,
+        bias_limit=c.bias_limit,
+        hold_s=c.hold_s,
+        limit_margin=c.limit_margin,
+        gate_nis=c.gate_nis,
+    )
 
 
 def physical_theta_bounds(
@@ -334,9 +357,11 @@ def physical_theta_bounds(
     lo = max(config.theta_bounds[0], theta_range[0])
     hi = min(config.theta_bounds[1], theta_range[1])
     if not lo < hi:
-        raise ConfigError(source, "theta_bounds",
-                          f"{config.theta_bounds} does not overlap the vehicle's theta_range "
-                          f"{theta_range}")  # fmt: skip
+        raise ConfigError(
+            source,
+            "theta_bounds",
+            f"{config.theta_bounds} does not overlap the vehicle's theta_range {theta_range}",
+        )
     theta0 = min(max(config.theta0, lo), hi)
     return dataclasses.replace(config, theta_bounds=(lo, hi), theta0=theta0)
 
@@ -376,10 +401,16 @@ def _pi_ekf(c: EstimatorConfig, params: VehicleParams) -> Estimator:
     # diverges under traction, and the paper's figures show that divergence as it was)
     gate_nis = math.inf if g.sensitivity is Sensitivity.PAPER else c.consistency.gate_nis
     return PiEkf(
-        params, k_i=c.resolved_k_i(), sensitivity=g.sensitivity.value, paper_sign=g.paper_sign,
-        sensitivity_knee=g.sensitivity_knee, q_theta=g.q_theta, gate_nis=gate_nis,
-        gate_max_s=c.consistency.gate_max_s, **_ekf_common(c),
-    )  # fmt: skip
+        params,
+        k_i=c.resolved_k_i(),
+        sensitivity=g.sensitivity.value,
+        paper_sign=g.paper_sign,
+        sensitivity_knee=g.sensitivity_knee,
+        q_theta=g.q_theta,
+        gate_nis=gate_nis,
+        gate_max_s=c.consistency.gate_max_s,
+        **_ekf_common(c),
+    )
 
 
 @register(EstimatorKind.PASSIVITY)
@@ -402,17 +433,29 @@ def _adaptive_ekf(c: EstimatorConfig, params: VehicleParams) -> Estimator:
 
     g = c.adaptive_ekf
     return AdaptiveEkf(
-        params, gate=g.gate, window_s=g.window_s, q_max=g.q_max, q_theta=g.q_theta,
-        p_theta0=g.p_theta0, **_ekf_common(c),
-    )  # fmt: skip
+        params,
+        gate=g.gate,
+        window_s=g.window_s,
+        q_max=g.q_max,
+        q_theta=g.q_theta,
+        p_theta0=g.p_theta0,
+        **_ekf_common(c),
+    )
 
 
 @register(EstimatorKind.CHANGE_EKF)
 def _change_ekf(c: EstimatorConfig, params: VehicleParams) -> Estimator:
     g = c.change
     return ChangeEkf(
-        params, q_theta=g.q_theta, p_theta0=g.p_theta0, cusum_drift=g.cusum_drift,
-        cusum_threshold=g.cusum_threshold, jump_variance=g.jump_variance,
-        p_theta_max=g.p_theta_max, noise_window_s=g.noise_window_s,
-        gate_nis=c.consistency.gate_nis, gate_max_s=c.consistency.gate_max_s, **_ekf_common(c),
-    )  # fmt: skip
+        params,
+        q_theta=g.q_theta,
+        p_theta0=g.p_theta0,
+        cusum_drift=g.cusum_drift,
+        cusum_threshold=g.cusum_threshold,
+        jump_variance=g.jump_variance,
+        p_theta_max=g.p_theta_max,
+        noise_window_s=g.noise_window_s,
+        gate_nis=c.consistency.gate_nis,
+        gate_max_s=c.consistency.gate_max_s,
+        **_ekf_common(c),
+    )

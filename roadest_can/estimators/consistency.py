@@ -85,8 +85,9 @@ class ConsistencyMonitor:
             return 0.0
         return self.mean_nu * self.mean_nu / self._weight2
 
-    def observe(self, t_s: float, innovation: float, variance: float, gated: bool,
-                theta: float) -> None:  # fmt: skip
+    def observe(
+        self, t_s: float, innovation: float, variance: float, gated: bool, theta: float
+    ) -> None:
         """One wheel-speed update of the estimator at ``t_s`` (the estimator's numbers are
         finite: it refuses anything else)."""
         if not variance > 0.0:

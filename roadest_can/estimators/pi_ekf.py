@@ -144,9 +144,14 @@ class PiEkf:
         self, t_s: float, omega_rad_s: float, theta: float | None = None, v_m_s: float | None = None
     ) -> None:
         t, v, w, th = reset_values(
-            t_s, omega_rad_s, theta, v_m_s, wheel_radius_m=self.params.r, theta0=self.theta0,
+            t_s,
+            omega_rad_s,
+            theta,
+            v_m_s,
+            wheel_radius_m=self.params.r,
+            theta0=self.theta0,
             theta_bounds=self.theta_bounds,
-        )  # fmt: skip
+        )
         lo, hi = self.theta_bounds
         self._t = t
         self._t_meas = t
@@ -297,9 +302,13 @@ class PiEkf:
         self._c = None
         self._W = (c0 / p33, c1 / p33, c2 / p33)
         self._P = (
-            p00 - c0 * c0 / p33, p01 - c0 * c1 / p33, p02 - c0 * c2 / p33,
-            p11 - c1 * c1 / p33, p12 - c1 * c2 / p33, p22 - c2 * c2 / p33,
-        )  # fmt: skip
+            p00 - c0 * c0 / p33,
+            p01 - c0 * c1 / p33,
+            p02 - c0 * c2 / p33,
+            p11 - c1 * c1 / p33,
+            p12 - c1 * c2 / p33,
+            p22 - c2 * c2 / p33,
+        )
         self._theta_var = p33
 
     def _advance(self, t: float, dt: float) -> None:
@@ -307,9 +316,16 @@ class PiEkf:
             self._end_hold()
         if self._c is not None:
             x, P4, g1 = propagate_augmented(
-                self._x, self._joint(), self._u, self._theta, dt, self.q_c, self.q_theta,
-                self._model, self.max_substep_s,
-            )  # fmt: skip
+                self._x,
+                self._joint(),
+                self._u,
+                self._theta,
+                dt,
+                self.q_c,
+                self.q_theta,
+                self._model,
+                self.max_substep_s,
+            )
             self._t = t
             if not (is_covariance4(P4) and all_finite(x)):
                 self._diverged(self._x[1])
@@ -318,9 +334,16 @@ class PiEkf:
             self._set_joint(P4)
             return
         x, P, W, G = propagate(
-            self._x, self._P, self._W, self._u, self._theta, dt, self.q_c, self._model,
+            self._x,
+            self._P,
+            self._W,
+            self._u,
+            self._theta,
+            dt,
+            self.q_c,
+            self._model,
             self.max_substep_s,
-        )  # fmt: skip
+        )
         self._t = t
         lo, hi = self.theta_bounds
         var = self._theta_var + self.q_theta * dt
@@ -336,8 +359,10 @@ class PiEkf:
         self.divergence_resets += 1
         logger.warning(
             "%s: non-finite or non-PSD state at t=%.6f s, reset #%d",
-            self.name, self._t, self.divergence_resets,
-        )  # fmt: skip
+            self.name,
+            self._t,
+            self.divergence_resets,
+        )
         w = omega_rad_s if math.isfinite(omega_rad_s) else 0.0
         self._x = (self.params.r * w, w, 0.0)
         self._P = (self.p0[0], 0.0, 0.0, self.p0[1], 0.0, self.p0[2])
@@ -397,10 +422,18 @@ class PiEkf:
         """The last measurement update (prior, posterior, innovation, S, NIS), filterpy style.
         During the reset hold ``P`` holds the covariance given theta's joint one."""
         return UpdateDiagnostics(
-            self._t_update, np.array(self._x_prior), np.array(sym_to_rows(self._P_prior)),
-            self._theta_prior, np.array(self._x), np.array(sym_to_rows(self._P)), self._theta,
-            self._innovation, self._S, self._nis, self._gated,
-        )  # fmt: skip
+            self._t_update,
+            np.array(self._x_prior),
+            np.array(sym_to_rows(self._P_prior)),
+            self._theta_prior,
+            np.array(self._x),
+            np.array(sym_to_rows(self._P)),
+            self._theta,
+            self._innovation,
+            self._S,
+            self._nis,
+            self._gated,
+        )
 
     @property
     def confidence(self) -> float:

@@ -54,9 +54,14 @@ PARAM_ERRORS = (-0.10, 0.10)
 SWEEP_SCENARIOS = ("traction_steps", "paper")
 #: correct-data runs on which the gate and the monitor must stay quiet
 CORRECT_SCENARIOS = (
-    "paper", "paper_traction", "paper_100hz", "ice_patch", "coast", "brake_to_standstill",
+    "paper",
+    "paper_traction",
+    "paper_100hz",
+    "ice_patch",
+    "coast",
+    "brake_to_standstill",
     "traction_steps",
-)  # fmt: skip
+)
 
 
 @dataclass(frozen=True)
@@ -159,9 +164,12 @@ def _one_wheel_core(config: GatewayConfig, params: VehicleParams, honest: bool) 
     bounds = estimator_config.theta_bounds
     monitor = make_monitor(estimator_config, (bounds[0], bounds[1])) if honest else None
     return GatewayCore(
-        build_gate(config.inputs, config.source), make_estimator(estimator_config, params),
-        params, config.outputs, monitor=monitor,
-    )  # fmt: skip
+        build_gate(config.inputs, config.source),
+        make_estimator(estimator_config, params),
+        params,
+        config.outputs,
+        monitor=monitor,
+    )
 
 
 def sweep_cases() -> list[tuple[str, float, dict[str, float]]]:

@@ -73,9 +73,12 @@ def run_job(job: TuneJob) -> GainOptimum:
     found = minimise_gain(lambda k: mean_ise(job, sims, k), job.search)
     log.info(
         "R = %.4g: K_I = %.4g, mean ISE = %.4g (%d evaluations%s)",
-        job.noise_variance, found.K_I, found.ise_theta, found.evaluations,
+        job.noise_variance,
+        found.K_I,
+        found.ise_theta,
+        found.evaluations,
         ", AT THE SEARCH BOUND" if found.at_bound else "",
-    )  # fmt: skip
+    )
     return found
 
 

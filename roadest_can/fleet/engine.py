@@ -51,11 +51,14 @@ def open_client(spec: ClusterSpec) -> Iterator[Client]:
         raise ConfigError("--workers", str(spec.workers), "must be at least 1")
     with (
         LocalCluster(
-            n_workers=spec.workers, threads_per_worker=1, processes=True,
-            dashboard_address=spec.dashboard_address, silence_logs=logging.WARNING,
+            n_workers=spec.workers,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=spec.dashboard_address,
+            silence_logs=logging.WARNING,
         ) as cluster,
         Client(cluster) as client,
-    ):  # fmt: skip
+    ):
         yield client
 
 
@@ -71,10 +74,11 @@ def run_jobs(
     """One task per job; ``on_done`` for each outcome as it arrives; outcomes in job order."""
     run_id = uuid.uuid4().hex[:8]
     futures = {
-        client.submit(run_job, job, key=f"replay-{output_name(job.source.path)}-{run_id}",
-                      pure=False): k
+        client.submit(
+            run_job, job, key=f"replay-{output_name(job.source.path)}-{run_id}", pure=False
+        ): k
         for k, job in enumerate(jobs)
-    }  # fmt: skip
+    }
     outcomes: list[LogOutcome | None] = [None] * len(jobs)
     for future in as_completed(futures):
         k = futures[future]

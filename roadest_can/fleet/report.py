@@ -28,8 +28,13 @@ SUMMARY_MD = "fleet.md"
 FIGURE_PNG = "fleet.png"
 
 #: plot colours of the road classes
-CLASS_COLOURS = {"dry": "#8c6d31", "wet": "#3182bd", "snow": "#9ecae1", "ice": "#de2d26",
-                 "unknown": "#bdbdbd"}  # fmt: skip
+CLASS_COLOURS = {
+    "dry": "#8c6d31",
+    "wet": "#3182bd",
+    "snow": "#9ecae1",
+    "ice": "#de2d26",
+    "unknown": "#bdbdbd",
+}
 
 
 @dataclass(frozen=True)
@@ -118,8 +123,10 @@ def summary_markdown(frame: pd.DataFrame, run: FleetRun) -> str:
     lines += ["", "## Lowest mu_max (OK estimates)", ""]
     lowest = ok.dropna(subset=["mu_max_min"]).sort_values("mu_max_min").head(10)
     if len(lowest):
-        lines += ["| log | vehicle | lowest mu_max | events | low-friction s |",
-                  "|---|---|---:|---:|---:|"]  # fmt: skip
+        lines += [
+            "| log | vehicle | lowest mu_max | events | low-friction s |",
+            "|---|---|---:|---:|---:|",
+        ]
         for _, row in lowest.iterrows():
             lines.append(
                 f"| {Path(row['source']).name} | {row['vehicle']} | {row['mu_max_min']:.3f} | "
@@ -165,8 +172,13 @@ def plot(frame: pd.DataFrame, path: Path) -> None:
             for event in json.loads(row["events_json"] or "[]"):
                 start = datetime.datetime.fromtimestamp(event["start_s"], datetime.timezone.utc)
                 end = datetime.datetime.fromtimestamp(event["end_s"], datetime.timezone.utc)
-                timeline.plot([start, end], [k, k], linewidth=8, solid_capstyle="butt",
-                              color=CLASS_COLOURS[event["road_class"]])  # fmt: skip
+                timeline.plot(
+                    [start, end],
+                    [k, k],
+                    linewidth=8,
+                    solid_capstyle="butt",
+                    color=CLASS_COLOURS[event["road_class"]],
+                )
     timeline.set_yticks(range(len(vehicles)), vehicles)
     timeline.set_ylim(-0.5, max(len(vehicles), 1) - 0.5)
     locator = mdates.AutoDateLocator()

@@ -185,7 +185,9 @@ def summarise_csv(
         seconds_by_status=by_status,
         seconds_by_road_class=by_class,
         road_class_source="csv" if i_class is not None else "mu_max",
-        theta_p05=p05, theta_p50=p50, theta_p95=p95,
+        theta_p05=p05,
+        theta_p50=p50,
+        theta_p95=p95,
         mu_max_min=mu_min,
         events=tuple(events.events),
-    )  # fmt: skip
+    )

@@ -61,25 +61,56 @@ OUTPUTS = (ESTIMATES_LOG, ESTIMATES_CSV)
 TEMP_MARK = ".tmp-"
 
 #: the columns of a row, in table order (a failed log fills the first group and ``error``)
-ID_COLUMNS = ("source", "log_format", "vehicle", "input_digest", "config_digest", "estimator",
-              "software_version")  # fmt: skip
+ID_COLUMNS = (
+    "source",
+    "log_format",
+    "vehicle",
+    "input_digest",
+    "config_digest",
+    "estimator",
+    "software_version",
+)
 FIGURE_COLUMNS = (
-    ("channel", "start_time_s", "start_time_utc", "duration_s", "frames_in", "frames_out",
-     "estimates", "accepted", "ignored", "rejected_total")
+    (
+        "channel",
+        "start_time_s",
+        "start_time_utc",
+        "duration_s",
+        "frames_in",
+        "frames_out",
+        "estimates",
+        "accepted",
+        "ignored",
+        "rejected_total",
+    )
     + tuple(f"rejected_{r.value}" for r in RejectReason)
     + tuple(f"s_status_{s.name.lower()}" for s in Status)
     + tuple(f"s_road_{c.value}" for c in RoadClass)
-    + ("road_class_source", "theta_p05", "theta_p50", "theta_p95", "mu_max_min",
-       "low_friction_events", "low_friction_s", "events_json", "estimates_log", "estimates_csv",
-       "replay_wall_s")
-)  # fmt: skip
+    + (
+        "road_class_source",
+        "theta_p05",
+        "theta_p50",
+        "theta_p95",
+        "mu_max_min",
+        "low_friction_events",
+        "low_friction_s",
+        "events_json",
+        "estimates_log",
+        "estimates_csv",
+        "replay_wall_s",
+    )
+)
 COLUMNS = ID_COLUMNS + FIGURE_COLUMNS + ("error",)
 #: integer columns (counts)
 INT_COLUMNS = (
-    ("frames_in", "frames_out", "estimates", "accepted", "ignored", "rejected_total",
-     "low_friction_events")
-    + tuple(f"rejected_{r.value}" for r in RejectReason)
-)  # fmt: skip
+    "frames_in",
+    "frames_out",
+    "estimates",
+    "accepted",
+    "ignored",
+    "rejected_total",
+    "low_friction_events",
+) + tuple(f"rejected_{r.value}" for r in RejectReason)
 
 
 @dataclass(frozen=True)
@@ -124,10 +155,13 @@ def base_row(job: LogJob, error: str | None = None) -> dict[str, Any]:
     """A row with the job's identity only (and ``error``): every column present."""
     row: dict[str, Any] = dict.fromkeys(COLUMNS)
     row.update(
-        source=str(job.source.path), vehicle=job.source.vehicle or None,
-        config_digest=job.config_digest, estimator=estimator_name(job.config),
-        software_version=__version__, error=error,
-    )  # fmt: skip
+        source=str(job.source.path),
+        vehicle=job.source.vehicle or None,
+        config_digest=job.config_digest,
+        estimator=estimator_name(job.config),
+        software_version=__version__,
+        error=error,
+    )
     return row
 
 
@@ -169,8 +203,13 @@ def _replay(job: LogJob, row: dict[str, Any]) -> dict[str, Any]:
         (out_dir / RESULT_JSON).unlink(missing_ok=True)
         for name, path in temp.items():
             os.replace(path, out_dir / name)
-        result = {"input_digest": row["input_digest"], "config_digest": job.config_digest,
-                  "software_version": __version__, "outputs": digests, "row": done}  # fmt: skip
+        result = {
+            "input_digest": row["input_digest"],
+            "config_digest": job.config_digest,
+            "software_version": __version__,
+            "outputs": digests,
+            "row": done,
+        }
         _write_atomic(out_dir / RESULT_JSON, json.dumps(result, indent=1, sort_keys=True))
         return figures
     finally:

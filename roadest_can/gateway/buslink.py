@@ -163,9 +163,13 @@ class BusLink:
             # ``loop`` mode that may be this send, and then no receive would ever fail.
             gone = self._read_in_loop and _error_number(exc) in LINK_GONE_ERRNOS
             self._warn.warning(
-                "send", self._clock.monotonic_s(), "CAN send failed (%s): %s%s",
-                type(exc).__name__, exc, "; reopening the bus" if gone else "",
-            )  # fmt: skip
+                "send",
+                self._clock.monotonic_s(),
+                "CAN send failed (%s): %s%s",
+                type(exc).__name__,
+                exc,
+                "; reopening the bus" if gone else "",
+            )
             if gone:
                 self._reopen_later()
             return False

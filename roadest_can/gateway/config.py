@@ -53,10 +53,11 @@ class BusConfig:
     def __post_init__(self) -> None:
         if self.interface not in can.VALID_INTERFACES:
             raise ConfigError(
-                "gateway config", "bus.interface",
+                "gateway config",
+                "bus.interface",
                 f"unknown python-can interface {self.interface!r} (one of: "
                 f"{', '.join(sorted(can.VALID_INTERFACES))})",
-            )  # fmt: skip
+            )
         if not self.channel:
             raise ConfigError("gateway config", "bus.channel", "must not be empty")
         if self.receive_queue < 16:
@@ -174,17 +175,23 @@ class GatewayConfig:
             raise ConfigError("--bus", spec, "expected INTERFACE:CHANNEL, e.g. socketcan:vcan0")
         if interface not in can.VALID_INTERFACES:
             raise ConfigError(
-                "--bus", spec, f"unknown python-can interface {interface!r} (one of: "
+                "--bus",
+                spec,
+                f"unknown python-can interface {interface!r} (one of: "
                 f"{', '.join(sorted(can.VALID_INTERFACES))})",
-            )  # fmt: skip
+            )
         return dataclasses.replace(
             self, bus=dataclasses.replace(self.bus, interface=interface, channel=channel)
         )
 
     def with_vehicle(self, vehicle: str) -> GatewayConfig:
         """Override the vehicle: a profile name (``compact_suv``) or a YAML path."""
-        return dataclasses.replace(self, vehicle=str(Path(vehicle).resolve())
-                                   if vehicle.endswith((".yaml", ".yml")) else vehicle)  # fmt: skip
+        return dataclasses.replace(
+            self,
+            vehicle=str(Path(vehicle).resolve())
+            if vehicle.endswith((".yaml", ".yml"))
+            else vehicle,
+        )
 
     def with_signal_map(self, path: str) -> GatewayConfig:
         """Override ``inputs.signal_map`` with a map file (taken as given, not config-relative)."""

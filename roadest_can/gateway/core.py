@@ -163,9 +163,14 @@ class RejectionGroups(Protocol):
 def road_estimate_frame(encoder: Encoder, estimate: Estimate) -> can.Message:
     """The RoadEstimate frame of ``estimate`` (either kind of core)."""
     return encoder.road_estimate(
-        estimate.t_s, estimate.theta, estimate.mu_max, estimate.v_est_m_s,
-        estimate.friction_force_n, estimate.slip, estimate.status,
-    )  # fmt: skip
+        estimate.t_s,
+        estimate.theta,
+        estimate.mu_max,
+        estimate.v_est_m_s,
+        estimate.friction_force_n,
+        estimate.slip,
+        estimate.status,
+    )
 
 
 def estimator_status_frame(
@@ -178,8 +183,11 @@ def estimator_status_frame(
         t_s,
         last.theta_std if last is not None else 0.0,
         last.innovation if last is not None else 0.0,
-        groups["format"], groups["e2e"], groups["value"], skipped,
-    )  # fmt: skip
+        groups["format"],
+        groups["e2e"],
+        groups["value"],
+        skipped,
+    )
 
 
 def as_fd(frames: list[can.Message]) -> None:
@@ -340,9 +348,11 @@ class GatewayCore:
             self.last = estimate
             out.append(road_estimate_frame(self.encoder, estimate))
         if self.status_frames.due(t_s):
-            out.append(estimator_status_frame(
-                self.encoder, t_s, self.gate, self.last, self.estimates.skipped
-            ))  # fmt: skip
+            out.append(
+                estimator_status_frame(
+                    self.encoder, t_s, self.gate, self.last, self.estimates.skipped
+                )
+            )
         if self.outputs.fd:
             as_fd(out)
         return out
@@ -389,9 +399,11 @@ class GatewayCore:
         if gated:
             self.gate.rejections[RejectReason.INNOVATION] += 1
             self._warn.warning(
-                RejectReason.INNOVATION, diag.t_s, "wheel speed failed the innovation gate "
-                "(NIS %.1f)", diag.nis,
-            )  # fmt: skip
+                RejectReason.INNOVATION,
+                diag.t_s,
+                "wheel speed failed the innovation gate (NIS %.1f)",
+                diag.nis,
+            )
         if self.monitor is not None:
             self.monitor.observe(
                 diag.t_s, diag.innovation, diag.innovation_variance, gated, diag.theta

@@ -97,8 +97,11 @@ class GatewayDaemon:
         self.link.start()
         bus_name = f"{config.bus.interface}:{config.bus.channel}"
         if not self._wait_for_bus(started) and not self._should_end(started):
-            log.warning("bus %s not open after %.0f s; running anyway", bus_name,
-                        config.loop.startup_timeout_s)  # fmt: skip
+            log.warning(
+                "bus %s not open after %.0f s; running anyway",
+                bus_name,
+                config.loop.startup_timeout_s,
+            )
         if not self._should_end(started):
             self.notifier.ready(f"running on {bus_name}")
             log.info("gateway running on %s, loop %.0f Hz", bus_name, config.loop.rate_hz)
@@ -203,8 +206,10 @@ class GatewayDaemon:
         elif isinstance(core, VehicleCore) and isinstance(self.core, VehicleCore):
             core.carry_over(self.core)
         else:
-            log.warning("config reload switches between one-wheel and vehicle inputs: "
-                        "the estimate and the counters start over")  # fmt: skip
+            log.warning(
+                "config reload switches between one-wheel and vehicle inputs: "
+                "the estimate and the counters start over"
+            )
         old_bus = self.config.bus
         self.core, self.config = core, new
         assert self.link is not None

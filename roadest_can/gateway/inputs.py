@@ -22,8 +22,9 @@ def build_gate(config: InputsConfig, source: str) -> InputGate:
     """The gate of the ``inputs`` section of the gateway config at ``source``."""
     path = _map_path(config, source)
     if path is None:
-        gate_config = GateConfig(config.freshness, config.counter, config.data_ids,
-                                 config.log_interval_s)  # fmt: skip
+        gate_config = GateConfig(
+            config.freshness, config.counter, config.data_ids, config.log_interval_s
+        )
         return roadest_gate(gate_config)
     return signal_map_gate(load_signal_map(path), config.freshness, config.log_interval_s)
 

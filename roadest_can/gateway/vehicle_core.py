@@ -69,8 +69,15 @@ class RoadCondition:
 class VehicleCore:
     """Vehicle gate + vehicle estimator + output scheduling, driven by explicit time."""
 
-    csv_extra_fields = ("road_class", "confidence", "theta_age_s", "tyre_force_n",
-                        "slip_driven", "nis", "degraded")  # fmt: skip
+    csv_extra_fields = (
+        "road_class",
+        "confidence",
+        "theta_age_s",
+        "tyre_force_n",
+        "slip_driven",
+        "nis",
+        "degraded",
+    )
 
     def __init__(
         self,
@@ -184,14 +191,22 @@ class VehicleCore:
             estimate, condition = self._estimate(t_s)
             self.last, self.last_condition = estimate, condition
             out.append(road_estimate_frame(self.encoder, estimate))
-            out.append(self.encoder.road_condition(
-                t_s, condition.road_class.value, condition.confidence, condition.theta_age_s,
-                condition.tyre_force_n, condition.slip_driven,
-            ))  # fmt: skip
+            out.append(
+                self.encoder.road_condition(
+                    t_s,
+                    condition.road_class.value,
+                    condition.confidence,
+                    condition.theta_age_s,
+                    condition.tyre_force_n,
+                    condition.slip_driven,
+                )
+            )
         if self.status_frames.due(t_s):
-            out.append(estimator_status_frame(
-                self.encoder, t_s, self.gate, self.last, self.estimates.skipped
-            ))  # fmt: skip
+            out.append(
+                estimator_status_frame(
+                    self.encoder, t_s, self.gate, self.last, self.estimates.skipped
+                )
+            )
         if self.outputs.fd:
             as_fd(out)
         return out
@@ -200,9 +215,15 @@ class VehicleCore:
         c = self.last_condition
         if c is None:
             return [""] * len(self.csv_extra_fields)
-        return [c.road_class.name, f"{c.confidence:.4f}", f"{c.theta_age_s:.3f}",
-                f"{c.tyre_force_n:.1f}", f"{c.slip_driven:.6f}", f"{c.nis:.3f}",
-                ";".join(c.degraded)]  # fmt: skip
+        return [
+            c.road_class.name,
+            f"{c.confidence:.4f}",
+            f"{c.theta_age_s:.3f}",
+            f"{c.tyre_force_n:.1f}",
+            f"{c.slip_driven:.6f}",
+            f"{c.nis:.3f}",
+            ";".join(c.degraded),
+        ]
 
     # -- internals --------------------------------------------------------------------------------
     def _apply(self, sample: VehicleSample) -> None:
@@ -258,8 +279,10 @@ class VehicleCore:
         now = (c.innovation_rejects, c.implausible_accel, c.brake_stuck)
         for reason, new, old in zip(
             (RejectReason.INNOVATION, RejectReason.IMPLAUSIBLE, RejectReason.STUCK),
-            now, self._counted, strict=True,
-        ):  # fmt: skip
+            now,
+            self._counted,
+            strict=True,
+        ):
             if new > old:
                 self.gate.rejections[reason] += new - old
                 self._warn.warning(reason, t_s, "vehicle input %s (%d so far)", reason.value, new)
@@ -334,9 +357,17 @@ class VehicleCore:
             status = Status.FAULT
             theta, v, force, slip, omega = (q if math.isfinite(q) else 0.0 for q in values)
         estimate = Estimate(
-            t_s, theta, est.theta_std, profile.mu_max(theta), v, omega, force, slip,
-            0.0, status,
-        )  # fmt: skip
+            t_s,
+            theta,
+            est.theta_std,
+            profile.mu_max(theta),
+            v,
+            omega,
+            force,
+            slip,
+            0.0,
+            status,
+        )
         reasons = tuple(all_reasons) if status is Status.DEGRADED else ()
         condition = RoadCondition(
             self._held_class, est.confidence, age, force, slip, est.nis_mean, reasons

@@ -125,9 +125,17 @@ def iter_candump(
                 if stamp[:1] == "(" and stamp[-1:] == ")" and len(body) <= 132:
                     try:
                         frame = Frame(
-                            float(stamp[1:-1]), int(id_text, 16), fromhex(body[4:]),
-                            False, False, False, False, channel, False, False,
-                        )  # fmt: skip
+                            float(stamp[1:-1]),
+                            int(id_text, 16),
+                            fromhex(body[4:]),
+                            False,
+                            False,
+                            False,
+                            False,
+                            channel,
+                            False,
+                            False,
+                        )
                     except ValueError:
                         pass  # parse_line below names the problem
                     else:

@@ -58,13 +58,24 @@ class Linearisation:
 
     def __init__(
         self,
-        f0: float, f1: float, f2: float,
-        a00: float, a01: float, a02: float,
-        a10: float, a11: float, a12: float,
-        a20: float, a21: float, a22: float,
-        g0: float, g1: float, g2: float,
-        force_n: float, wheel_force_n: float,
-    ) -> None:  # fmt: skip
+        f0: float,
+        f1: float,
+        f2: float,
+        a00: float,
+        a01: float,
+        a02: float,
+        a10: float,
+        a11: float,
+        a12: float,
+        a20: float,
+        a21: float,
+        a22: float,
+        g0: float,
+        g1: float,
+        g2: float,
+        force_n: float,
+        wheel_force_n: float,
+    ) -> None:
         self.f0, self.f1, self.f2 = f0, f1, f2
         self.a00, self.a01, self.a02 = a00, a01, a02
         self.a10, self.a11, self.a12 = a10, a11, a12
@@ -129,13 +140,24 @@ def linearise(
         wheel_force, dw_dv, dw_dw = f_bristle, db_dv, db_dw
     m, j, neg_r = k.m, k.j, -k.r
     return Linearisation(
-        force / m, (u - k.r * wheel_force - k.sw * omega) / j, zdot,
-        df_dv / m, df_dw / m, db_dz / m,
-        neg_r * dw_dv / j, (neg_r * dw_dw - k.sw) / j, neg_r * db_dz / j,
-        dz_dv, dz_domega, dzd_z,
-        df_dtheta / m, neg_r * df_dtheta / j, dzd_theta,
-        force, wheel_force,
-    )  # fmt: skip
+        force / m,
+        (u - k.r * wheel_force - k.sw * omega) / j,
+        zdot,
+        df_dv / m,
+        df_dw / m,
+        db_dz / m,
+        neg_r * dw_dv / j,
+        (neg_r * dw_dw - k.sw) / j,
+        neg_r * db_dz / j,
+        dz_dv,
+        dz_domega,
+        dzd_z,
+        df_dtheta / m,
+        neg_r * df_dtheta / j,
+        dzd_theta,
+        force,
+        wheel_force,
+    )
 
 
 def derivatives(

@@ -37,9 +37,17 @@ from roadest_can.kernels.lugre import Linearisation, LugreConstants, Mat3, Vec3
 from roadest_can.physics.params import VehicleParams
 
 __all__ = [
-    "Linearisation", "LugreConstants", "Mat3", "Vec3", "derivatives", "linearise", "slip_speed",
-    "steady_state_force", "stribeck", "tyre_force",
-]  # fmt: skip
+    "Linearisation",
+    "LugreConstants",
+    "Mat3",
+    "Vec3",
+    "derivatives",
+    "linearise",
+    "slip_speed",
+    "steady_state_force",
+    "stribeck",
+    "tyre_force",
+]
 
 
 def slip_speed(v: float, omega: float, p: VehicleParams) -> float:

@@ -28,8 +28,13 @@ from roadest_can.protocol.layout import compile_encoder
 from roadest_can.protocol.status import Status
 
 MESSAGES = (
-    "WheelSpeed", "WheelTorque", "RoadEstimate", "EstimatorStatus", "SimTruth", "RoadCondition",
-)  # fmt: skip
+    "WheelSpeed",
+    "WheelTorque",
+    "RoadEstimate",
+    "EstimatorStatus",
+    "SimTruth",
+    "RoadCondition",
+)
 #: EstimatorStatus counters are free-running modulo this
 STATUS_COUNT_MODULUS = 256
 

@@ -126,11 +126,16 @@ def _field_specs(
             scale=signal.conversion.scale, offset=signal.conversion.offset, is_float=False
         )
         identity = type(conv) is IdentityConversion
-        specs.append((
-            start, (1 << signal.length) - 1,
-            1 << (signal.length - 1) if signal.is_signed else 0,
-            None if identity else conv.scale, None if identity else conv.offset, identity,
-        ))  # fmt: skip
+        specs.append(
+            (
+                start,
+                (1 << signal.length) - 1,
+                1 << (signal.length - 1) if signal.is_signed else 0,
+                None if identity else conv.scale,
+                None if identity else conv.offset,
+                identity,
+            )
+        )
     return specs
 
 

@@ -431,8 +431,11 @@ def _vehicle_input(
         else:
             gear_signal = read.string(spec["gear_signal"], f"{key}.gear_signal")
             _signal_names(read, message, [gear_signal], f"{key}.gear_signal", dbc)
-            ratios = read.mapping(spec.get("gear_ratios"), f"{key}.gear_ratios",
-                                  {str(k) for k in (spec.get("gear_ratios") or {})})  # fmt: skip
+            ratios = read.mapping(
+                spec.get("gear_ratios"),
+                f"{key}.gear_ratios",
+                {str(k) for k in (spec.get("gear_ratios") or {})},
+            )
             if not ratios:
                 raise read.fail(
                     f"{key}.gear_ratios", "needed with gear_signal: {gear value: ratio}"

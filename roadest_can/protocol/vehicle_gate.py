@@ -113,7 +113,7 @@ class _MessageInput:
             self.signals.append(
                 _Signal(
                     spec, slot(spec.signal), factor, slot(spec.fault_signal), slot(spec.gear_signal)
-                )  # fmt: skip
+                )
             )
         self.counter_index = slot(first.counter.signal if first.counter else None)
         self.checksum_index = slot(first.checksum.signal if first.checksum else None)
@@ -127,8 +127,9 @@ class _MessageInput:
                 first.checksum.data_id,
             )
         if first.period_s is not None:
-            freshness = FreshnessConfig(timeout_factor=freshness.timeout_factor,
-                                        period_s=first.period_s)  # fmt: skip
+            freshness = FreshnessConfig(
+                timeout_factor=freshness.timeout_factor, period_s=first.period_s
+            )
         self.freshness = Freshness(freshness)
         names = tuple(used)
         self.values: Callable[[bytes | bytearray], tuple[Any, ...]] = compile_values(
@@ -230,16 +231,22 @@ class VehicleGate:
     def count(self, reason: RejectReason, t_s: float, detail: object = "") -> None:
         """Count a rejection found after the gate (the estimator's plausibility checks)."""
         self.rejections[reason] += 1
-        self._log.warning(reason, t_s, "rejected input at t=%.9g s: %s %s", t_s, reason.value,
-                          detail)  # fmt: skip
+        self._log.warning(
+            reason, t_s, "rejected input at t=%.9g s: %s %s", t_s, reason.value, detail
+        )
 
     # ----------------------------------------------------------------- hot path
     def _reject(self, reason: RejectReason, msg: Frame, detail: object = "") -> None:
         self.rejections[reason] += 1
         self._log.warning(
-            reason, msg.timestamp, "rejected frame id %#x at t=%.9g s: %s %s",
-            msg.arbitration_id, msg.timestamp, reason.value, detail,
-        )  # fmt: skip
+            reason,
+            msg.timestamp,
+            "rejected frame id %#x at t=%.9g s: %s %s",
+            msg.arbitration_id,
+            msg.timestamp,
+            reason.value,
+            detail,
+        )
 
     def process(self, msg: can.Message | Frame) -> VehicleSample | None:
         """Gate one received frame; ``msg.timestamp`` (s) is its time."""
