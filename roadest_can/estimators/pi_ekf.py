@@ -162,8 +162,9 @@ class PiEkf:
         self._G = (0.0, 0.0, 0.0)  # d f / d theta at the current estimate
         self._theta = th
         self._theta_var = (0.5 * (hi - lo)) ** 2
-        # cov(x, theta) during the reset hold (module doc; P is then joint with theta), else None
-        self._c: Vec3 | None = (0.0, 0.0, 0.0) if self.reset_hold_s > 0 else None
+        # the reset hold (module doc): while it lasts P is joint with theta, through cov(x, theta)
+        self._holding = self.reset_hold_s > 0
+        self._c: Vec3 = (0.0, 0.0, 0.0)  # cov(x, theta) while holding; zeros after it
         self._u = 0.0
         self._innovation = 0.0
         self._observable = False
@@ -183,9 +184,9 @@ class PiEkf:
         t, dt, y = step_inputs("update", t_s, self._t, "omega_rad_s", omega_rad_s)
         if dt > 0.0:
             self._advance(t, dt)
-        if self._c is not None:
+        if self._holding:
             self._end_hold()
-        if self._c is not None:  # not nested: _end_hold may have cleared it
+        if self._holding:  # not nested: _end_hold may have ended it
             self._update_joint(t, y)
             return
         v, w, z = self._x
@@ -291,15 +292,16 @@ class PiEkf:
     def _joint(self) -> Sym4:
         """The joint covariance of ``(x, theta)`` from ``P``, ``c`` and theta's variance."""
         p00, p01, p02, p11, p12, p22 = self._P
-        c0, c1, c2 = self._c if self._c is not None else (0.0, 0.0, 0.0)
+        c0, c1, c2 = self._c
         return (p00, p01, p02, c0, p11, p12, c1, p22, c2, self._theta_var)
 
     def _end_hold(self) -> None:
         """At the end of the reset hold: condition the joint covariance on theta (module doc)."""
-        if self._c is None or self._t - self._t_reset < self.reset_hold_s:
+        if not self._holding or self._t - self._t_reset < self.reset_hold_s:
             return
         p00, p01, p02, c0, p11, p12, c1, p22, c2, p33 = self._joint()
-        self._c = None
+        self._holding = False
+        self._c = (0.0, 0.0, 0.0)
         self._W = (c0 / p33, c1 / p33, c2 / p33)
         self._P = (
             p00 - c0 * c0 / p33,
@@ -312,9 +314,9 @@ class PiEkf:
         self._theta_var = p33
 
     def _advance(self, t: float, dt: float) -> None:
-        if self._c is not None:
+        if self._holding:
             self._end_hold()
-        if self._c is not None:
+        if self._holding:
             x, P4, g1 = propagate_augmented(
                 self._x,
                 self._joint(),
@@ -367,10 +369,14 @@ class PiEkf:
         self._x = (self.params.r * w, w, 0.0)
         self._P = (self.p0[0], 0.0, 0.0, self.p0[1], 0.0, self.p0[2])
         self._W = (0.0, 0.0, 0.0)
-        if self._c is not None:
-            self._c = (0.0, 0.0, 0.0)
+        self._c = (0.0, 0.0, 0.0)  # a hold in progress goes on, from an uncorrelated state
 
     # -- read-only view ----------------------------------------------------------------------
+    @property
+    def in_reset_hold(self) -> bool:
+        """True during the reset hold, while P is joint with theta (module doc)."""
+        return self._holding
+
     @property
     def t_s(self) -> float:
         return self._t
@@ -455,7 +461,7 @@ class PiEkf:
             "observability_level": self._obs_level,
             "t_reset_s": self._t_reset,
         }
-        if self._c is not None:
+        if self._holding:
             snap["cov_x_theta"] = list(self._c)
         return snap
 
@@ -485,8 +491,9 @@ class PiEkf:
             raise InvalidInputError(f"snapshot: theta {scalars['theta']} outside [{lo}, {hi}]")
         if scalars["theta_var"] < 0 or not 0.0 <= scalars["observability_level"] <= 1.0:
             raise InvalidInputError("snapshot: theta_var or observability_level out of range")
-        c: Vec3 | None = None  # joint with theta: a snapshot taken during the reset hold
-        if "cov_x_theta" in snapshot:
+        c: Vec3 = (0.0, 0.0, 0.0)
+        holding = "cov_x_theta" in snapshot  # joint with theta: taken during the reset hold
+        if holding:
             c0, c1, c2 = (float(q) for q in snapshot_field(snapshot, "cov_x_theta", (3,)))
             c = (c0, c1, c2)
             p00, p01, p02, p11, p12, p22 = sym
@@ -501,4 +508,4 @@ class PiEkf:
         self._G = (0.0, 0.0, 0.0)
         self._observable = False
         self._t_reset = float(snapshot.get("t_reset_s", -math.inf))
-        self._c = c
+        self._holding, self._c = holding, c
