@@ -103,6 +103,13 @@ class VehicleEkfConfig:
     theta_update_s: float = 0.05
     #: s, correlation time of the force residuals (one independent sample per this)
     correlation_s: float = 0.25
+    #: nats and s: the grid updates favour a road that has just changed (theta from its prior)
+    #: over the posterior by this much (a CUSUM leaking over the window): theta restarts
+    change_nats: float = 1.0
+    change_window_s: float = 0.25
+    #: s: frames that have left the averages but agree with each other for this long are a
+    #: new steady state (a step of slip at a surface change), the averages restart from them
+    step_restart_s: float = 0.05
     #: margin below the used friction |F| / (m g) that mu_max may still have (accel noise)
     mu_proof_margin: float = 0.05
     #: excitation: one frame's best fits of two road classes differ by this much log-likelihood
@@ -182,6 +189,7 @@ class Counters:
     implausible_accel: int = 0
     brake_stuck: int = 0
     speed_relocks: int = 0  #: v restarted from the reference wheels after a gate lock-out
+    surface_changes: int = 0  #: theta restarted: the frames said the road changed (change_nats)
 
 
 class _ThetaGrid:
@@ -230,6 +238,24 @@ class _ThetaGrid:
         w = (1.0 - mix_theta) * w + mix_theta * np.outer(prior_t, w.sum(axis=0))
         w = (1.0 - mix_nuisance) * w + mix_nuisance * np.outer(w.sum(axis=1), prior_n)
         return w.ravel()
+
+    def change_llr(self, loglik: np.ndarray) -> float:
+        """log p(frame | the road changed just now) - log p(frame | it did not): the
+        predictive of theta's prior (every class alike) with the nuisances' posterior, against
+        the posterior's predictive."""
+        lik = np.exp(loglik - float(loglik.max()))
+        p_change = float(np.dot(self.fresh(), lik))
+        p_same = float(np.dot(self.weights, lik))
+        return math.log(max(p_change, 1e-300)) - math.log(max(p_same, 1e-300))
+
+    def fresh(self) -> np.ndarray:
+        """The weights of a road that just changed: theta's prior times the nuisances'
+        present marginal."""
+        n_t = self.shape[0]
+        prior_t = self.prior.reshape(n_t, -1).sum(axis=1)
+        return cast(
+            np.ndarray, np.outer(prior_t, self.weights.reshape(n_t, -1).sum(axis=0)).ravel()
+        )
 
     def theta_marginal(self) -> np.ndarray:
         return cast(np.ndarray, self.weights.reshape(self.shape[0], -1).sum(axis=1))
@@ -281,6 +307,9 @@ class VehicleEstimator:
         self._last_braking_s: float | None = None
         self._last_pressed: bool | None = None
         self._smooth: list[float] | None = None  # smoothed (slip, mu) of the measured axle
+        self._change_cusum = 0.0  #: nats, evidence of a surface change (_surface_changed)
+        #: (t, slip, mu) of the recent frames that the averages did not agree with
+        self._unsteady: list[tuple[float, float, float]] = []
         self._theta_dt = 0.0  # s since the last grid update
         self.brake_signal_ok = True
         self.accel_ok = True
@@ -702,6 +731,54 @@ class VehicleEstimator:
             return (Wheel.FL, Wheel.FR)
         return self.driven_wheels
 
+    def _new_steady_state(self, slip: float, mu: float, sm: list[float]) -> bool:
+        """A frame outside the averages: either a transient (an ABS cycle, a step of force
+        whose slip and force averages lag differently) or a new steady state that the averages
+        take ``correlation_s`` x several to reach (a car leaving an ice patch under traction:
+        the slip falls from 6 % to 0.4 % at once, and an average would keep the grid waiting
+        0.6 s while the status still said OK on the old road). The frames of the last
+        ``step_restart_s`` that agree with each other are the latter: the averages restart
+        from their mean (in sm) and True; else False."""
+        t = self.t_s or 0.0
+        recent = self._unsteady
+        recent.append((t, slip, mu))
+        window = self.config.step_restart_s
+        while recent and t - recent[0][0] > window:
+            del recent[0]
+        if len(recent) < 3 or t - recent[0][0] < 0.5 * window:
+            return False
+        slip_mean = sum(r[1] for r in recent) / len(recent)
+        mu_mean = sum(r[2] for r in recent) / len(recent)
+        if not all(_agrees(r[1], r[2], slip_mean, mu_mean) for r in recent):
+            return False
+        # a steady tyre force has the sign of the slip (beyond the slip offset's range): a
+        # wheel spinning up while the brake still holds the car (slip > 0, mu < 0) is not one
+        offset = 3.0 * self.config.slip_offset_std
+        if slip_mean * mu_mean < 0.0 and abs(slip_mean) > offset:
+            return False
+        sm[0], sm[1] = slip_mean, mu_mean
+        recent.clear()
+        return True
+
+    def _surface_changed(self, loglik: np.ndarray, dt: float) -> bool:
+        """The road changed under the posterior: a CUSUM of the grid updates' log-likelihood
+        ratio of "the road has just changed" (theta from its prior, the nuisances kept)
+        against the posterior, leaking over ``change_window_s``, exceeds ``change_nats``. The
+        posterior's own random walk (``theta_mix_per_s``) follows a change too, but only at
+        the pace at which tempered evidence outweighs seconds of the old road: a car leaving
+        an ice patch at mu 0.15 and 0.4 % slip (impossible on that ice) kept ICE with status
+        OK for 0.5 s on the dry road. Normal driving stays far below (a cruise adds 0.02
+        nats an update, which the leak holds near 0.1)."""
+        cfg = self.config
+        llr = self._grid.change_llr(loglik)
+        leak = math.exp(-dt / cfg.change_window_s)
+        self._change_cusum = max(0.0, self._change_cusum * leak + llr)
+        if self._change_cusum <= cfg.change_nats:
+            return False
+        self._change_cusum = 0.0
+        self.counters.surface_changes += 1
+        return True
+
     def _update_theta(self, wheels: dict[Wheel, float], dt: float) -> None:
         cfg = self.config
         grid = self._grid
@@ -733,12 +810,12 @@ class VehicleEstimator:
         # In a transient (a step of force or slip) the two averages lag differently along the
         # nonlinear curve: such pairs are no sample of mu(slip); wait until the frame agrees
         # with the averages again
-        steady = abs(mu_meas - sm[1]) <= 0.02 + 0.1 * abs(sm[1]) and abs(slip_now - sm[0]) <= (
-            0.003 + 0.2 * abs(sm[0])
-        )
-        if not steady:
+        steady = _agrees(slip_now, mu_meas, sm[0], sm[1])
+        if not steady and not self._new_steady_state(slip_now, mu_meas, sm):
             self._theta_dt += dt
             return
+        if steady:
+            self._unsteady.clear()
         # the grid is updated every theta_update_s with the averaged frames (the average is
         # over correlation_s, longer): same information, a fraction of the cost
         self._theta_dt += dt
@@ -776,6 +853,12 @@ class VehicleEstimator:
         # costs it a little in every frame); with the slip averaged it is not information
         loglik = -0.5 * resid * resid / r
         w = grid.weights
+        if self._surface_changed(loglik, dt):
+            # a change point: theta starts over from its prior (the nuisances are the car's and
+            # stay); the excitation seen on the old road supports no class on the new one
+            grid.weights = w = grid.fresh()
+            self.last_excited_s = None
+            self.excited_class = None
         # windowed NIS of the posterior predictive: does the model fit the data at all?
         mean = float(np.dot(w, mu_pred))
         spread = float(np.dot(w, (mu_pred - mean) ** 2))
@@ -809,3 +892,10 @@ class VehicleEstimator:
         self._memo_values = {}
         if self.last_excited_s == self.t_s:
             self.excited_class = self.road_class
+
+
+def _agrees(slip: float, mu: float, slip_ref: float, mu_ref: float) -> bool:
+    """A frame's (slip, mu) is a sample of the steady state (slip_ref, mu_ref)."""
+    return abs(mu - mu_ref) <= 0.02 + 0.1 * abs(mu_ref) and abs(slip - slip_ref) <= (
+        0.003 + 0.2 * abs(slip_ref)
+    )

@@ -109,6 +109,40 @@ def test_ice_found_within_seconds_and_speed_not_locked_out_after_abs() -> None:
     assert score.v_est_rel_rms < 0.015
 
 
+#: traction on ice, then off the patch onto dry asphalt while still accelerating: the slip
+#: falls from 6 % to 0.4 % at once while the force rises (the end of car_ice_patch, shorter)
+ICE_EXIT = {
+    "duration_s": 12.0,
+    "seed": 13,
+    "v0_m_s": 16.667,
+    "road": {
+        "along": "distance",
+        "theta": {
+            "start": 8.0,
+            "changes": [{"at": 92.0, "to": 1.0, "over": 2.0, "shape": "linear"}],
+        },
+    },
+    "driver": [
+        {"action": "cruise", "for_s": 2.0, "speed_kmh": 60.0},
+        {"action": "brake", "for_s": 3.0, "decel_m_s2": 4.0},
+        {"action": "accelerate", "for_s": 3.0, "accel_m_s2": 2.0},
+        {"action": "cruise", "for_s": 4.0, "speed_kmh": 60.0},
+    ],
+}
+
+
+def test_leaving_an_ice_patch_is_never_ok_with_ice_on_dry_road() -> None:
+    # the slip and force averages lagged the step of the exit by 0.6 s, the grid waited and
+    # the excitation hold of the braking on ice kept ICE with status OK on the dry road
+    # (0.52 s); now the averages restart at the step and the change-point test restarts theta
+    result = run(**ICE_EXIT)
+    on_ice_ok = [t for t, got, want in ok_classes(result) if want == ICE and got == ICE]
+    assert on_ice_ok  # the ABS braking on the ice told ICE
+    assert all(abs(got - want) <= 1 for _, got, want in ok_classes(result))
+    assert result.score.false_low_friction_s == 0.0
+    assert result.core is not None and result.core.estimator.counters.surface_changes >= 1
+
+
 def test_mass_errors_keep_the_class_within_one_step_while_ok() -> None:
     for scale in (0.9, 1.1):
         result = run({"mass_kg": compact_suv().mass_kg * scale}, **ICE_RUN)
