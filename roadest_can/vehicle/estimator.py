@@ -105,8 +105,11 @@ class VehicleEkfConfig:
     correlation_s: float = 0.25
     #: nats and s: the grid updates favour a road that has just changed (theta from its prior)
     #: over the posterior by this much (a CUSUM leaking over the window): theta restarts
-    change_nats: float = 1.0
+    change_nats: float = 2.0
     change_window_s: float = 0.25
+    #: share of change_nats above which a change is suspected: no class is claimed (the
+    #: excitation seen before supports none) until the evidence decays or a change is declared
+    change_suspect_share: float = 0.5
     #: s: frames that have left the averages but agree with each other for this long are a
     #: new steady state (a step of slip at a surface change), the averages restart from them
     step_restart_s: float = 0.05
@@ -416,9 +419,12 @@ class VehicleEstimator:
         class the posterior gave right after the last exciting update. The frames of the hold
         (cruise after a braking) cannot move the class under the excitation's name; a class
         that they favour waits for excitation of its own."""
+        cfg = self.config
         last = self.last_excited_s
-        if last is None or t_s - last > self.config.excitation_hold_s:
+        if last is None or t_s - last > cfg.excitation_hold_s:
             return False
+        if self._change_cusum > cfg.change_suspect_share * cfg.change_nats:
+            return False  # the latest updates say the road may have changed under the class
         return self.excited_class is None or self.road_class is self.excited_class
 
     @property
