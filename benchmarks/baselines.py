@@ -61,7 +61,7 @@ class NumpyPiEkf:
         covariance (its small-R start-up fix); these peers implement the steady-state equations
         only, so a comparison starts from the product's state at the end of the hold.
         """
-        if pi._c is not None:  # still inside the hold
+        if pi.in_reset_hold:  # still inside the hold
             raise ValueError("seed_from: the PI-EKF is still in its reset hold")
         self.t, self.t_meas, self.t_reset = pi._t, pi._t_meas, pi._t_reset
         self._set_state(np.array(pi._x, dtype=float).reshape(3, 1))

@@ -53,7 +53,7 @@ def trajectories(
     t0, _, y0 = samples[0]
     pi.reset(t0, y0)
     start = 1
-    while pi._c is not None or samples[start - 1][0] - t0 < pi.reset_hold_s:
+    while pi.in_reset_hold or samples[start - 1][0] - t0 < pi.reset_hold_s:
         t, u, y = samples[start]
         pi.predict(t, u)
         pi.update(t, y)
