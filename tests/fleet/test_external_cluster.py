@@ -156,6 +156,19 @@ def _fleet_killing_the_long_logs_worker(cluster: Cluster, fleet: Path, out: Path
     return stderr
 
 
+def _done(stderr: str) -> tuple[int, int]:
+    """(logs with complete outputs, logs failed) from the fleet's summary line. A log the killed
+    worker had finished but whose result the client had not gathered yet is run again by Dask;
+    that run finds the outputs complete and current and reuses them: replayed or reused, the log
+    is done, and its outputs are checked against replay's below."""
+    found = re.search(
+        r"5 logs: (\d+) replayed, (\d+) reused \(outputs current\), (\d+) failed", stderr
+    )
+    assert found, stderr
+    replayed, reused, failed = (int(g) for g in found.groups())
+    return replayed + reused, failed
+
+
 def test_fleet_on_a_cluster_survives_a_killed_worker(cluster, fleet, references, tmp_path):
     out = tmp_path / "out"
     stderr = _fleet_killing_the_long_logs_worker(cluster, fleet, out)
@@ -163,7 +176,7 @@ def test_fleet_on_a_cluster_survives_a_killed_worker(cluster, fleet, references,
     assert len(dead) == 1 and dead[0].returncode == -signal.SIGKILL
     link = f"http://127.0.0.1:{cluster.dashboard_port}/status"
     assert f"dashboard at {link}" in stderr, stderr
-    assert re.search(r"5 logs: 4 replayed, 0 reused \(outputs current\), 1 failed", stderr)
+    assert _done(stderr) == (4, 1), stderr
 
     table = pd.read_parquet(out / "fleet.parquet").set_index("source")
     assert table["error"].notna().sum() == 1
@@ -187,7 +200,7 @@ def test_a_log_whose_worker_dies_past_the_retries_is_a_row_with_killed_worker(
 ):
     out = tmp_path / "out"
     stderr = _fleet_killing_the_long_logs_worker(strict_cluster, fleet, out)
-    assert re.search(r"5 logs: 3 replayed, 0 reused \(outputs current\), 2 failed", stderr), stderr
+    assert _done(stderr) == (3, 2), stderr
     table = pd.read_parquet(out / "fleet.parquet").set_index("source")
     long_error = table.loc[str(fleet / "carD/long.log"), "error"]
     assert long_error.startswith("KilledWorker: "), long_error
