@@ -25,8 +25,8 @@ from roadest_can.protocol.status import Status
 from roadest_can.protocol.vehicle_gate import VehicleGate
 from roadest_can.resources import data_root
 from roadest_can.scoring import CarEstimate, CarScore, CarScorer, CarTruth
-from roadest_can.vehicle.estimator import VehicleEkfConfig, VehicleEstimator
-from roadest_can.vehicle.profile import VehicleProfile, Wheel
+from roadest_can.vehicle.estimator import WHEEL_KIND, VehicleEkfConfig, VehicleEstimator
+from roadest_can.vehicle.profile import VehicleProfile
 
 RAV4_MAP = data_root() / "configs" / "signal_maps" / "toyota_rav4_2019.yaml"
 TRUTH_CAR_ID = 0x7F1
@@ -68,7 +68,7 @@ def evaluate(
     """Run the vehicle core with ``profile`` (the estimator's belief) over ``frames``."""
     smap = signal_map or load_any_signal_map(RAV4_MAP)
     assert isinstance(smap, VehicleSignalMap)
-    radius = {f"wheel_{w.value}": profile.wheel_radius(w) for w in Wheel}
+    radius = {kind: profile.wheel_radius(wheel) for wheel, kind in WHEEL_KIND.items()}
     core = VehicleCore(
         VehicleGate(smap, radius.__getitem__),
         VehicleEstimator(profile, config),

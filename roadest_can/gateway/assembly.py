@@ -21,7 +21,6 @@ from roadest_can.resources import config_path
 from roadest_can.typed_config import load_yaml
 from roadest_can.vehicle.profile import (
     VehicleProfile,
-    Wheel,
     load_vehicle_profile,
     profile_from_mapping,
     vehicle_profile_path,
@@ -97,7 +96,7 @@ def _build_vehicle_core(
     config: GatewayConfig, signal_map: VehicleSignalMap, vehicle: str | None
 ) -> VehicleCore:
     from roadest_can.gateway.inputs import build_vehicle_gate
-    from roadest_can.vehicle.estimator import VehicleEkfConfig, VehicleEstimator
+    from roadest_can.vehicle.estimator import WHEEL_KIND, VehicleEkfConfig, VehicleEstimator
 
     name = vehicle or signal_map.vehicle or "compact_suv"
     profile: VehicleProfile = load_vehicle_profile(name)
@@ -106,6 +105,6 @@ def _build_vehicle_core(
         config.estimator if isinstance(config.estimator, VehicleEkfConfig) else VehicleEkfConfig()
     )
     estimator = VehicleEstimator(profile, estimator_config)
-    radius = {f"wheel_{w.value}": profile.wheel_radius(w) for w in Wheel}
+    radius = {kind: profile.wheel_radius(wheel) for wheel, kind in WHEEL_KIND.items()}
     gate = build_vehicle_gate(config.inputs, config.source, signal_map, radius.__getitem__)
     return VehicleCore(gate, estimator, profile, config.outputs)

@@ -25,7 +25,7 @@ from __future__ import annotations
 import logging
 import math
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import Any, Final, Protocol
 
 import can
 
@@ -40,10 +40,15 @@ from roadest_can.physics.params import VehicleParams
 from roadest_can.pickling import reduce_dataclass
 from roadest_can.protocol.codec import Encoder
 from roadest_can.protocol.gate import InputGate, InputSample, RejectReason
+from roadest_can.protocol.kinds import InputKind
 from roadest_can.protocol.ratelimit import RateLimitedLog
 from roadest_can.protocol.status import Status
 
 log = logging.getLogger(__name__)
+
+#: the two inputs, as module constants (compiled: C statics, not an attribute look-up per sample)
+_OMEGA: Final = InputKind.OMEGA
+_TORQUE: Final = InputKind.TORQUE
 
 #: m/s, floor of the reference speed of the slip ratio (as the plant's)
 SLIP_SPEED_FLOOR_M_S = 1e-3
@@ -332,7 +337,7 @@ class GatewayCore:
             self._apply(sample)
         gate = self.gate
         est = self.estimator
-        if self._running and gate.fresh("omega", t_s) and gate.fresh("torque", t_s):
+        if self._running and gate.fresh(_OMEGA, t_s) and gate.fresh(_TORQUE, t_s):
             # Predict to the tick, but never past the newest sample: a frame that arrives after
             # this tick, stamped before it, must still find the filter at or before its time
             # (live, frames arrive late by the receive latency; replay never sees that).
@@ -362,7 +367,7 @@ class GatewayCore:
         est = self.estimator
         if sample.t_s > self._newest_sample_s:
             self._newest_sample_s = sample.t_s
-        torque = sample.kind == "torque"
+        torque = sample.kind is _TORQUE
         if torque:
             silent_s, self._last_torque_s = sample.t_s - self._last_torque_s, sample.t_s
         else:
@@ -380,7 +385,7 @@ class GatewayCore:
                 self._torque_seen = True
                 return
             self._omega_rad_s = sample.value
-            if not (self._torque_seen and self.gate.fresh("torque", sample.t_s)):
+            if not (self._torque_seen and self.gate.fresh(_TORQUE, sample.t_s)):
                 return  # no torque, no model: hold
             if self._running:
                 est.update(max(sample.t_s, est.t_s), sample.value)
@@ -525,4 +530,4 @@ def _sample_order(sample: InputSample) -> tuple[float, int]:
     """Time order; at equal times the torque first (it holds from its instant on, zero-order
     hold, so the wheel speed measured at that instant is corrected with it), as the ECU sends
     them, whichever arrived first."""
-    return sample.t_s, 0 if sample.kind == "torque" else 1
+    return sample.t_s, 0 if sample.kind is _TORQUE else 1

@@ -9,6 +9,7 @@ from pathlib import Path
 from roadest_can.gateway.config import InputsConfig
 from roadest_can.protocol.gate import InputGate
 from roadest_can.protocol.gate_builder import GateConfig, roadest_gate, signal_map_gate
+from roadest_can.protocol.kinds import InputKind
 from roadest_can.protocol.signal_map import (
     SignalMap,
     VehicleSignalMap,
@@ -49,7 +50,7 @@ def build_vehicle_gate(
     config: InputsConfig,
     source: str,
     signal_map: VehicleSignalMap,
-    radius_m: Callable[[str], float],
+    radius_m: Callable[[InputKind], float],
 ) -> VehicleGate:
     """The gate of a vehicle map with the ``inputs`` section's freshness and log settings
     (``source``, the config's path, is where the map was named)."""

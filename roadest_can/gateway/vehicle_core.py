@@ -39,6 +39,7 @@ from roadest_can.gateway.core import (
 )
 from roadest_can.protocol.codec import Encoder
 from roadest_can.protocol.gate import RejectReason
+from roadest_can.protocol.kinds import InputKind
 from roadest_can.protocol.ratelimit import RateLimitedLog
 from roadest_can.protocol.status import Status, worst
 from roadest_can.protocol.vehicle_gate import VehicleGate, VehicleSample
@@ -94,7 +95,7 @@ class VehicleCore:
         self.encoder = encoder or Encoder()
         self._pending: list[VehicleSample] = []
         self._inputs = VehicleInputs()
-        self._input_t: dict[str, float] = {}
+        self._input_t: dict[InputKind, float] = {}
         self._wheel_seen: dict[Wheel, float] = {}
         self._t_start: float | None = None
         self.estimates = OutputSchedule(outputs.road_estimate_period_s)
@@ -239,16 +240,16 @@ class VehicleCore:
                 self._wheel_seen[wheel] = t_s
             else:
                 self._input_t[kind] = t_s
-                if kind == "accel_x":
+                if kind is InputKind.ACCEL_X:
                     self._inputs.accel_m_s2 = value
-                elif kind in ("drive_force", "drive_torque"):
+                elif kind is InputKind.DRIVE_FORCE or kind is InputKind.DRIVE_TORQUE:
                     # a torque at the wheels (signal x ratio) becomes a force at the driven radius
-                    if kind == "drive_torque":
+                    if kind is InputKind.DRIVE_TORQUE:
                         value /= self.profile.wheel_radius(self.estimator.driven_wheels[0])
                     self._inputs.drive_force_n = value
-                elif kind == "brake_pressed":
+                elif kind is InputKind.BRAKE_PRESSED:
                     self._inputs.brake_pressed = value != 0.0
-                elif kind == "brake_pressure":
+                elif kind is InputKind.BRAKE_PRESSURE:
                     self._inputs.brake_pressure = value
         if not wheels:
             return
@@ -266,12 +267,14 @@ class VehicleCore:
         gate = self.gate
         src = self._inputs
         return VehicleInputs(
-            accel_m_s2=src.accel_m_s2 if gate.fresh("accel_x", t_s) else None,
+            accel_m_s2=src.accel_m_s2 if gate.fresh(InputKind.ACCEL_X, t_s) else None,
             drive_force_n=src.drive_force_n
-            if gate.fresh("drive_force", t_s) or gate.fresh("drive_torque", t_s)
+            if gate.fresh(InputKind.DRIVE_FORCE, t_s) or gate.fresh(InputKind.DRIVE_TORQUE, t_s)
             else None,
-            brake_pressed=src.brake_pressed if gate.fresh("brake_pressed", t_s) else None,
-            brake_pressure=src.brake_pressure if gate.fresh("brake_pressure", t_s) else None,
+            brake_pressed=src.brake_pressed if gate.fresh(InputKind.BRAKE_PRESSED, t_s) else None,
+            brake_pressure=src.brake_pressure
+            if gate.fresh(InputKind.BRAKE_PRESSURE, t_s)
+            else None,
         )
 
     def _count_estimator_rejections(self, t_s: float) -> None:
@@ -299,9 +302,9 @@ class VehicleCore:
             seen = self._wheel_seen.get(KIND_WHEEL[kind])
             if seen is None or t_s - seen > WHEEL_MISSING_S:
                 reasons.append(f"{kind} missing")
-        if not gate.has("accel_x"):
+        if not gate.has(InputKind.ACCEL_X):
             reasons.append("no accel_x")
-        elif not gate.fresh("accel_x", t_s):
+        elif not gate.fresh(InputKind.ACCEL_X, t_s):
             reasons.append("accel_x stale")
         elif not est.accel_ok:
             reasons.append("accel_x implausible")

@@ -9,6 +9,7 @@ from roadest_can.protocol.dbc import load_dbc, roadest_db
 from roadest_can.protocol.freshness import FreshnessConfig, InputState, InputValidity
 from roadest_can.protocol.gate import InputGate, InputSample, RejectReason, Validity
 from roadest_can.protocol.gate_builder import GateConfig, roadest_gate, signal_map_gate
+from roadest_can.protocol.kinds import InputKind
 from roadest_can.protocol.signal_map import SignalMap, load_signal_map, signal_map_from_mapping
 from roadest_can.protocol.status import Status, worst
 
@@ -20,6 +21,7 @@ __all__ = [
     "FreshnessConfig",
     "GateConfig",
     "InputGate",
+    "InputKind",
     "InputSample",
     "InputState",
     "InputValidity",

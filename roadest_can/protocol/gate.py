@@ -33,13 +33,12 @@ from roadest_can.protocol.freshness import (
     InputValidity,
     absent,
 )
+from roadest_can.protocol.kinds import InputKind
 from roadest_can.protocol.layout import compile_values
 from roadest_can.protocol.ratelimit import RateLimitedLog
 from roadest_can.protocol.status import Status
 
 log = logging.getLogger(__name__)
-
-KINDS = ("omega", "torque")
 
 
 class RejectReason(enum.Enum):
@@ -100,13 +99,14 @@ _COUNTER_REJECT = {
 
 
 class InputSample:
-    """One accepted input: ``kind`` ``"omega"`` (rad/s) or ``"torque"`` (N m) at ``t_s`` (s).
+    """One accepted input: ``kind`` :attr:`InputKind.OMEGA` (rad/s) or :attr:`InputKind.TORQUE`
+    (N m) at ``t_s`` (s).
 
     A plain class (compiled, one C allocation; a named tuple's ``__new__`` runs interpreted)."""
 
     __slots__ = ("kind", "t_s", "value")
 
-    def __init__(self, kind: str, t_s: float, value: float) -> None:
+    def __init__(self, kind: InputKind, t_s: float, value: float) -> None:
         self.kind = kind
         self.t_s = t_s
         self.value = value
@@ -169,7 +169,7 @@ class GateInput:
 
     def __init__(
         self,
-        kind: str,
+        kind: InputKind,
         message: Message,
         fields: tuple[tuple[str, float, float], ...],
         factor: float,
@@ -238,16 +238,18 @@ class InputGate:
 
     def __init__(self, inputs: list[GateInput], source: str, log_interval_s: float = 1.0) -> None:
         self._inputs: dict[int, GateInput] = {}
-        self._by_kind: dict[str, GateInput] = {}
+        self._by_kind: dict[InputKind, GateInput] = {}
         for inp in inputs:
             if inp.frame_id in self._inputs:
-                raise ConfigError(source, inp.kind, f"frame id {inp.frame_id:#x} used twice")
+                raise ConfigError(
+                    source, inp.kind.map_key, f"frame id {inp.frame_id:#x} used twice"
+                )
             if inp.kind in self._by_kind:
-                raise ConfigError(source, inp.kind, "configured twice")
+                raise ConfigError(source, inp.kind.map_key, "configured twice")
             self._inputs[inp.frame_id] = inp
             self._by_kind[inp.kind] = inp
-        if "omega" not in self._by_kind:
-            raise ConfigError(source, "omega", "no wheel-speed input configured")
+        if InputKind.OMEGA not in self._by_kind:
+            raise ConfigError(source, InputKind.OMEGA.value, "no wheel-speed input configured")
         self.source = source
         self.accepted = 0
         self.ignored = 0
@@ -256,7 +258,7 @@ class InputGate:
 
     # ----------------------------------------------------------------- queries
     @property
-    def kinds(self) -> tuple[str, ...]:
+    def kinds(self) -> tuple[InputKind, ...]:
         return tuple(self._by_kind)
 
     def can_filters(self) -> list[dict[str, int | bool]]:
@@ -272,18 +274,18 @@ class InputGate:
 
     def validity(self, t_s: float) -> Validity:
         """Fresh / stale / never seen / absent for each input at time ``t_s`` (s)."""
-        per_kind = {}
-        for kind in KINDS:
-            inp = self._by_kind.get(kind)
-            per_kind[kind] = absent() if inp is None else inp.freshness.validity(t_s)
-        return Validity(**per_kind)
+        return Validity(self._validity(InputKind.OMEGA, t_s), self._validity(InputKind.TORQUE, t_s))
 
-    def fresh(self, kind: str, t_s: float) -> bool:
+    def _validity(self, kind: InputKind, t_s: float) -> InputValidity:
+        inp = self._by_kind.get(kind)
+        return absent() if inp is None else inp.freshness.validity(t_s)
+
+    def fresh(self, kind: InputKind, t_s: float) -> bool:
         """``validity(t_s)`` of input ``kind`` is fresh (the cheap form for the hot path)."""
         inp = self._by_kind.get(kind)
         return inp is not None and inp.freshness.is_fresh(t_s)
 
-    def timeout_s(self, kind: str) -> float:
+    def timeout_s(self, kind: InputKind) -> float:
         """s; how long input ``kind`` may be silent and still count as fresh (inf: absent)."""
         inp = self._by_kind.get(kind)
         return math.inf if inp is None else inp.freshness.timeout_s

@@ -20,10 +20,14 @@ from roadest_can.protocol.dbc import roadest_db
 from roadest_can.protocol.e2e import default_data_id
 from roadest_can.protocol.freshness import Freshness, FreshnessConfig
 from roadest_can.protocol.gate import GateInput, InputGate
+from roadest_can.protocol.kinds import InputKind
 from roadest_can.protocol.signal_map import InputMap, SignalMap
 
 #: the inputs of dbc/roadest.dbc: (kind, message, signal)
-ROADEST_INPUTS = (("omega", "WheelSpeed", "omega"), ("torque", "WheelTorque", "torque"))
+ROADEST_INPUTS = (
+    (InputKind.OMEGA, "WheelSpeed", "omega"),
+    (InputKind.TORQUE, "WheelTorque", "torque"),
+)
 
 
 @dataclass(frozen=True)

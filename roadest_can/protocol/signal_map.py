@@ -39,6 +39,7 @@ from roadest_can.errors import ConfigError
 from roadest_can.protocol.checksum import ALGORITHMS
 from roadest_can.protocol.counter import CounterConfig
 from roadest_can.protocol.dbc import load_dbc
+from roadest_can.protocol.kinds import WHEEL_KINDS, InputKind
 from roadest_can.yamlfile import load_yaml
 
 #: wheel-speed units and their factor to rad/s (``None``: divide by the wheel radius)
@@ -63,9 +64,9 @@ class ChecksumSpec:
 
 @dataclass(frozen=True)
 class InputMap:
-    """Where one input (``"omega"`` or ``"torque"``) is found and how it becomes SI."""
+    """Where one input (``omega`` or ``torque``) is found and how it becomes SI."""
 
-    kind: str
+    kind: InputKind
     message: str
     signals: tuple[str, ...]
     unit: str
@@ -205,10 +206,10 @@ def _checksum(
 
 
 def _input(
-    read: _Reader, value: Any, kind: str, db: Database, dbc: Path, radius_m: float
+    read: _Reader, value: Any, kind: InputKind, db: Database, dbc: Path, radius_m: float
 ) -> InputMap:
-    key = kind
-    spec = read.mapping(value, key, _TORQUE_KEYS if kind == "torque" else _INPUT_KEYS)
+    key = kind.map_key
+    spec = read.mapping(value, key, _TORQUE_KEYS if kind is InputKind.TORQUE else _INPUT_KEYS)
     message = _message(
         read, db, read.string(spec.get("message"), f"{key}.message"), f"{key}.message", dbc
     )
@@ -220,7 +221,7 @@ def _input(
     names = [read.string(n, f"{key}.signals[{i}]") for i, n in enumerate(raw)]
     _signal_names(read, message, names, f"{key}.signals", dbc)
     unit = read.string(spec.get("unit"), f"{key}.unit")
-    if kind == "omega":
+    if kind is InputKind.OMEGA:
         if unit not in OMEGA_UNITS:
             raise read.fail(f"{key}.unit", f"unknown {unit!r} (known: {', '.join(OMEGA_UNITS)})")
         factor = {
@@ -267,9 +268,11 @@ def signal_map_from_mapping(
         raise read.fail("dbc_strict", f"expected true or false, got {strict!r}")
     db = load_dbc(dbc, strict=strict)
     radius = read.number(top["wheel_radius_m"], "wheel_radius_m")
-    omega = _input(read, top["omega"], "omega", db, dbc, radius)
+    omega = _input(read, top["omega"], InputKind.OMEGA, db, dbc, radius)
     torque_raw = top.get("torque")
-    torque = None if torque_raw is None else _input(read, torque_raw, "torque", db, dbc, radius)
+    torque = (
+        None if torque_raw is None else _input(read, torque_raw, InputKind.TORQUE, db, dbc, radius)
+    )
     if torque is not None and torque.message == omega.message:
         raise read.fail("torque.message", "must differ from omega.message (one input per frame)")
     return SignalMap(str(source), dbc, db, radius, omega, torque)
@@ -311,21 +314,22 @@ ACCEL_UNITS = {"m/s^2": 1.0, "m/s2": 1.0, "g": 9.80665}
 FORCE_UNITS = {"N": 1.0, "kN": 1000.0}
 SPEED_UNITS = {"km/h": 1.0 / 3.6, "m/s": 1.0}
 #: the inputs of a vehicle map and their unit tables (``wheel_*`` use :data:`WHEEL_UNITS`)
-VEHICLE_KINDS: dict[str, dict[str, float]] = {
-    "accel_x": ACCEL_UNITS,
-    "drive_force": FORCE_UNITS,
-    "drive_torque": TORQUE_UNITS,
-    "brake_pressed": {"bool": 1.0},
-    "brake_pressure": {"bar": 1.0, "raw": 1.0},
-    "vehicle_speed": SPEED_UNITS,
+VEHICLE_KINDS: dict[InputKind, dict[str, float]] = {
+    InputKind.ACCEL_X: ACCEL_UNITS,
+    InputKind.DRIVE_FORCE: FORCE_UNITS,
+    InputKind.DRIVE_TORQUE: TORQUE_UNITS,
+    InputKind.BRAKE_PRESSED: {"bool": 1.0},
+    InputKind.BRAKE_PRESSURE: {"bar": 1.0, "raw": 1.0},
+    InputKind.VEHICLE_SPEED: SPEED_UNITS,
 }
-WHEEL_KINDS = ("wheel_fl", "wheel_fr", "wheel_rl", "wheel_rr")
-_VEHICLE_TOP_KEYS = {"dbc", "dbc_strict", "vehicle", "wheel_speeds"} | set(VEHICLE_KINDS)
+_VEHICLE_TOP_KEYS = {"dbc", "dbc_strict", "vehicle", "wheel_speeds"} | {
+    k.value for k in VEHICLE_KINDS
+}
 _VEHICLE_INPUT_KEYS = {"message", "signal", "unit", "counter", "checksum", "period_s", "range"}
+_WHEEL_EXTRA_KEYS = {"fault_signal"}
 _EXTRA_KEYS = {
-    "wheel": {"fault_signal"},
-    "drive_torque": {"gear_ratio", "gear_signal", "gear_ratios", "efficiency"},
-    "brake_pressure": {"gain"},
+    InputKind.DRIVE_TORQUE: {"gear_ratio", "gear_signal", "gear_ratios", "efficiency"},
+    InputKind.BRAKE_PRESSURE: {"gain"},
 }
 
 
@@ -337,7 +341,7 @@ class VehicleInput:
     gate; ``low``/``high`` bound the decoded value (the map's ``range``, else the DBC's).
     """
 
-    kind: str
+    kind: InputKind
     message: str
     signal: str
     unit: str
@@ -367,13 +371,13 @@ class VehicleSignalMap:
     vehicle: str | None
     inputs: tuple[VehicleInput, ...]
 
-    def kinds(self) -> tuple[str, ...]:
+    def kinds(self) -> tuple[InputKind, ...]:
         return tuple(i.kind for i in self.inputs)
 
-    def wheel_kinds(self) -> tuple[str, ...]:
-        return tuple(i.kind for i in self.inputs if i.kind in WHEEL_KINDS)
+    def wheel_kinds(self) -> tuple[InputKind, ...]:
+        return tuple(i.kind for i in self.inputs if i.kind.is_wheel)
 
-    def get(self, kind: str) -> VehicleInput | None:
+    def get(self, kind: InputKind) -> VehicleInput | None:
         for inp in self.inputs:
             if inp.kind == kind:
                 return inp
@@ -387,21 +391,24 @@ class VehicleSignalMap:
 
 
 def _vehicle_input(
-    read: _Reader, value: Any, kind: str, key: str, db: Database, dbc: Path
+    read: _Reader, value: Any, kind: InputKind, db: Database, dbc: Path
 ) -> VehicleInput:
-    group = "wheel" if kind in WHEEL_KINDS else kind
-    spec = read.mapping(value, key, _VEHICLE_INPUT_KEYS | _EXTRA_KEYS.get(group, set()))
+    key = kind.map_key
+    wheel = kind.is_wheel
+    extra = _WHEEL_EXTRA_KEYS if wheel else _EXTRA_KEYS.get(kind, set())
+    spec = read.mapping(value, key, _VEHICLE_INPUT_KEYS | extra)
     message = _message(
         read, db, read.string(spec.get("message"), f"{key}.message"), f"{key}.message", dbc
     )
     name = read.string(spec.get("signal"), f"{key}.signal")
     _signal_names(read, message, [name], f"{key}.signal", dbc)
-    units = {u: f for u, (f, _) in WHEEL_UNITS.items()} if group == "wheel" else VEHICLE_KINDS[kind]
-    unit = read.string(spec.get("unit", "bool" if kind == "brake_pressed" else None), f"{key}.unit")
+    units = {u: f for u, (f, _) in WHEEL_UNITS.items()} if wheel else VEHICLE_KINDS[kind]
+    default_unit = "bool" if kind is InputKind.BRAKE_PRESSED else None
+    unit = read.string(spec.get("unit", default_unit), f"{key}.unit")
     if unit not in units:
         raise read.fail(f"{key}.unit", f"unknown {unit!r} (known: {', '.join(units)})")
     factor = units[unit]
-    angular = group == "wheel" and WHEEL_UNITS[unit][1]
+    angular = wheel and WHEEL_UNITS[unit][1]
     signal = message.get_signal_by_name(name)
     low = -math.inf if signal.minimum is None else float(signal.minimum)
     high = math.inf if signal.maximum is None else float(signal.maximum)
@@ -419,7 +426,7 @@ def _vehicle_input(
         _signal_names(read, message, [fault], f"{key}.fault_signal", dbc)
     gear_ratio = gear_signal = None
     gear_ratios: tuple[tuple[int, float], ...] = ()
-    if kind == "drive_torque":
+    if kind is InputKind.DRIVE_TORQUE:
         efficiency = read.number(spec.get("efficiency", 1.0), f"{key}.efficiency")
         if efficiency > 1.0:
             raise read.fail(f"{key}.efficiency", "must be in (0, 1]")
@@ -450,7 +457,7 @@ def _vehicle_input(
                     ) from None
                 pairs.append((gear_value, read.number(ratio, f"{key}.gear_ratios.{gear}")))
             gear_ratios = tuple(sorted(pairs))
-    if kind == "brake_pressure":
+    if kind is InputKind.BRAKE_PRESSURE:
         factor *= read.number(spec.get("gain", 1.0), f"{key}.gain")
     period = spec.get("period_s")
     return VehicleInput(
@@ -500,25 +507,24 @@ def vehicle_signal_map_from_mapping(
     if not wheels:
         raise read.fail("wheel_speeds", "needs at least one of fl, fr, rl, rr")
     inputs = []
-    for wheel in ("fl", "fr", "rl", "rr"):
+    for wheel, kind in zip(("fl", "fr", "rl", "rr"), WHEEL_KINDS, strict=True):
         if wheels.get(wheel) is not None:
-            key = f"wheel_speeds.{wheel}"
-            inputs.append(_vehicle_input(read, wheels[wheel], f"wheel_{wheel}", key, db, dbc))
+            inputs.append(_vehicle_input(read, wheels[wheel], kind, db, dbc))
     if not inputs:
         raise read.fail("wheel_speeds", "needs at least one of fl, fr, rl, rr")
     for kind in VEHICLE_KINDS:
-        if top.get(kind) is not None:
-            inputs.append(_vehicle_input(read, top[kind], kind, kind, db, dbc))
-    if any(i.kind == "drive_force" for i in inputs) and any(
-        i.kind == "drive_torque" for i in inputs
+        if top.get(kind.value) is not None:
+            inputs.append(_vehicle_input(read, top[kind.value], kind, db, dbc))
+    if any(i.kind is InputKind.DRIVE_FORCE for i in inputs) and any(
+        i.kind is InputKind.DRIVE_TORQUE for i in inputs
     ):
         raise read.fail("drive_torque", "give drive_force or drive_torque, not both")
-    rules: dict[str, tuple[str, Any]] = {}
+    rules: dict[str, tuple[InputKind, Any]] = {}
     for inp in inputs:
         rule = (inp.counter, inp.checksum, inp.period_s)
         if inp.message in rules and rules[inp.message][1] != rule:
             raise read.fail(
-                inp.kind if inp.kind not in WHEEL_KINDS else f"wheel_speeds.{inp.kind[6:]}",
+                inp.kind.map_key,
                 f"counter/checksum/period_s differ from {rules[inp.message][0]}'s for message "
                 f"{inp.message}",
             )

@@ -24,9 +24,10 @@ from roadest_can.frame import Frame
 from roadest_can.protocol.checksum import ChecksumFn, make_checksum
 from roadest_can.protocol.counter import CounterSupervisor, CounterVerdict
 from roadest_can.protocol.freshness import Freshness, FreshnessConfig, InputValidity
+from roadest_can.protocol.kinds import WHEEL_KINDS, InputKind
 from roadest_can.protocol.layout import compile_values
 from roadest_can.protocol.ratelimit import RateLimitedLog
-from roadest_can.protocol.signal_map import WHEEL_KINDS, VehicleInput, VehicleSignalMap
+from roadest_can.protocol.signal_map import VehicleInput, VehicleSignalMap
 
 from roadest_can.protocol.gate import RejectReason  # isort: skip
 
@@ -50,7 +51,11 @@ class VehicleSample:
     __slots__ = ("t_s", "message", "values", "dropped")
 
     def __init__(
-        self, t_s: float, message: str, values: dict[str, float], dropped: tuple[str, ...]
+        self,
+        t_s: float,
+        message: str,
+        values: dict[InputKind, float],
+        dropped: tuple[InputKind, ...],
     ) -> None:
         self.t_s = t_s
         self.message = message
@@ -86,7 +91,7 @@ class _MessageInput:
         message: Message,
         specs: tuple[VehicleInput, ...],
         freshness: FreshnessConfig,
-        radius_m: Callable[[str], float],
+        radius_m: Callable[[InputKind], float],
     ) -> None:
         first = specs[0]
         self.name = message.name
@@ -156,7 +161,7 @@ class VehicleGate:
     def __init__(
         self,
         signal_map: VehicleSignalMap,
-        radius_m: Callable[[str], float],
+        radius_m: Callable[[InputKind], float],
         freshness: FreshnessConfig | None = None,
         log_interval_s: float = 1.0,
     ) -> None:
@@ -164,7 +169,7 @@ class VehicleGate:
         self.source = signal_map.source
         self.signal_map = signal_map
         self._inputs: dict[int, _MessageInput] = {}
-        self._by_kind: dict[str, _MessageInput] = {}
+        self._by_kind: dict[InputKind, _MessageInput] = {}
         for name, specs in signal_map.by_message().items():
             message = signal_map.database.get_message_by_name(name)
             inp = _MessageInput(message, specs, freshness, radius_m)
@@ -190,11 +195,11 @@ class VehicleGate:
 
     # ----------------------------------------------------------------- queries
     @property
-    def kinds(self) -> tuple[str, ...]:
+    def kinds(self) -> tuple[InputKind, ...]:
         return tuple(self._by_kind)
 
     @property
-    def wheel_kinds(self) -> tuple[str, ...]:
+    def wheel_kinds(self) -> tuple[InputKind, ...]:
         return self._wheel_kinds
 
     def can_filters(self) -> list[dict[str, int | bool]]:
@@ -207,14 +212,14 @@ class VehicleGate:
             for inp in self._inputs.values()
         ]
 
-    def has(self, kind: str) -> bool:
+    def has(self, kind: InputKind) -> bool:
         return kind in self._by_kind
 
-    def fresh(self, kind: str, t_s: float) -> bool:
+    def fresh(self, kind: InputKind, t_s: float) -> bool:
         inp = self._by_kind.get(kind)
         return inp is not None and inp.freshness.is_fresh(t_s)
 
-    def validity(self, kind: str, t_s: float) -> InputValidity | None:
+    def validity(self, kind: InputKind, t_s: float) -> InputValidity | None:
         inp = self._by_kind.get(kind)
         return None if inp is None else inp.freshness.validity(t_s)
 
@@ -306,8 +311,8 @@ class VehicleGate:
             if verdict not in _ACCEPTED_COUNTER:
                 self._reject(_COUNTER_REJECT[verdict], msg, f"counter {count}")
                 return None
-        out: dict[str, float] = {}
-        dropped: list[str] = []
+        out: dict[InputKind, float] = {}
+        dropped: list[InputKind] = []
         for sig in inp.signals:
             value = values[sig.index]
             if value is None:

@@ -34,17 +34,19 @@ from typing import Any, TypeVar, cast
 import numpy as np
 
 from roadest_can.errors import ConfigError, InvalidInputError
+from roadest_can.protocol.kinds import InputKind
 from roadest_can.typed_config import build
 from roadest_can.vehicle.profile import GRAVITY_M_S2, VehicleProfile, Wheel
 from roadest_can.vehicle.road_class import RoadClass, classify_theta
 
 _T = TypeVar("_T")
 
+#: the input kind of each wheel's speed
 WHEEL_KIND = {
-    Wheel.FL: "wheel_fl",
-    Wheel.FR: "wheel_fr",
-    Wheel.RL: "wheel_rl",
-    Wheel.RR: "wheel_rr",
+    Wheel.FL: InputKind.WHEEL_FL,
+    Wheel.FR: InputKind.WHEEL_FR,
+    Wheel.RL: InputKind.WHEEL_RL,
+    Wheel.RR: InputKind.WHEEL_RR,
 }
 
 

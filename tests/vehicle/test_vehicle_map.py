@@ -9,6 +9,7 @@ import yaml
 from rav4_bus import MAP
 
 from roadest_can.errors import ConfigError
+from roadest_can.protocol.kinds import WHEEL_KINDS, InputKind
 from roadest_can.protocol.signal_map import (
     VehicleSignalMap,
     load_any_signal_map,
@@ -20,12 +21,18 @@ from roadest_can.resources import data_root
 def test_rav4_map_has_the_inputs_of_the_car() -> None:
     m = load_any_signal_map(MAP)
     assert isinstance(m, VehicleSignalMap)
-    assert m.wheel_kinds() == ("wheel_fl", "wheel_fr", "wheel_rl", "wheel_rr")
-    assert set(m.kinds()) >= {"accel_x", "brake_pressed", "brake_pressure", "vehicle_speed"}
-    fl = m.get("wheel_fl")
+    assert m.wheel_kinds() == WHEEL_KINDS
+    assert all(type(k) is InputKind for k in m.kinds())
+    assert set(m.kinds()) >= {
+        InputKind.ACCEL_X,
+        InputKind.BRAKE_PRESSED,
+        InputKind.BRAKE_PRESSURE,
+        InputKind.VEHICLE_SPEED,
+    }
+    fl = m.get(InputKind.WHEEL_FL)
     assert fl is not None and fl.factor_to_si == pytest.approx(1 / 3.6)
     assert fl.fault_signal == "WHEEL_SPEED_FL_FAULT"
-    accel = m.get("accel_x")
+    accel = m.get(InputKind.ACCEL_X)
     assert accel is not None and (accel.low, accel.high) == (-15.0, 15.0)  # not the raw [0|65535]
     assert m.vehicle == "compact_suv"
 
