@@ -32,7 +32,8 @@ KERNEL_MODULES: tuple[str, ...] = (
 
 #: the per-frame path around the kernels, compiled too because interpreted it costs the replay
 #: target (docs/performance.md, "What is compiled and why"): the frame type, replay's loop over
-#: the frames, the input gate with its checks, the core's tick and the two EKFs' per-sample logic
+#: the frames, the input gate with its checks (the frame rules both gates share, their reject
+#: reasons), the core's tick and the two EKFs' per-sample logic
 PER_FRAME_MODULES: tuple[str, ...] = (
     "roadest_can.frame",
     "roadest_can.replay",
@@ -40,6 +41,8 @@ PER_FRAME_MODULES: tuple[str, ...] = (
     "roadest_can.protocol.counter",
     "roadest_can.protocol.freshness",
     "roadest_can.protocol.e2e",
+    "roadest_can.protocol.reject",
+    "roadest_can.protocol.frame_rules",
     "roadest_can.protocol.gate",
     "roadest_can.gateway.inputs",
     "roadest_can.gateway.core",

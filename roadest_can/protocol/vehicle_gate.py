@@ -14,7 +14,6 @@ from __future__ import annotations
 import logging
 import math
 from collections.abc import Callable
-from typing import Any
 
 import can
 from cantools.database.can.message import Message
@@ -22,25 +21,14 @@ from cantools.database.can.message import Message
 from roadest_can.errors import ConfigError
 from roadest_can.frame import Frame
 from roadest_can.protocol.checksum import ChecksumFn, make_checksum
-from roadest_can.protocol.counter import CounterSupervisor, CounterVerdict
+from roadest_can.protocol.counter import CounterSupervisor
+from roadest_can.protocol.frame_rules import FrameGate, MessageRules
 from roadest_can.protocol.freshness import Freshness, FreshnessConfig, InputValidity
 from roadest_can.protocol.kinds import WHEEL_KINDS, InputKind
-from roadest_can.protocol.layout import compile_values
-from roadest_can.protocol.ratelimit import RateLimitedLog
+from roadest_can.protocol.reject import RejectReason
 from roadest_can.protocol.signal_map import VehicleInput, VehicleSignalMap
 
-from roadest_can.protocol.gate import RejectReason  # isort: skip
-
 log = logging.getLogger(__name__)
-
-_COUNTER_REJECT = {
-    CounterVerdict.REPEATED: RejectReason.COUNTER_REPEATED,
-    CounterVerdict.WRONG_SEQUENCE: RejectReason.COUNTER_JUMP,
-    CounterVerdict.SYNC: RejectReason.COUNTER_SYNC,
-}
-_ACCEPTED_COUNTER = frozenset(
-    {CounterVerdict.INITIAL, CounterVerdict.OK, CounterVerdict.OK_SOME_LOST}
-)
 
 
 class VehicleSample:
@@ -83,7 +71,7 @@ class _Signal:
         self.gears = dict(spec.gear_ratios)
 
 
-class _MessageInput:
+class _MessageInput(MessageRules):
     """One message of the map: its frame rules and the signals it carries."""
 
     def __init__(
@@ -94,11 +82,6 @@ class _MessageInput:
         radius_m: Callable[[InputKind], float],
     ) -> None:
         first = specs[0]
-        self.name = message.name
-        self.frame_id = message.frame_id
-        self.is_extended = message.is_extended_frame
-        self.is_fd = message.is_fd
-        self.length = message.length
         used: list[str] = []
 
         def slot(name: str | None) -> int:
@@ -120,12 +103,9 @@ class _MessageInput:
                     spec, slot(spec.signal), factor, slot(spec.fault_signal), slot(spec.gear_signal)
                 )
             )
-        self.counter_index = slot(first.counter.signal if first.counter else None)
-        self.checksum_index = slot(first.checksum.signal if first.checksum else None)
-        self.counter = CounterSupervisor(first.counter.config) if first.counter else None
-        self.checksum: ChecksumFn | None = None
+        checksum: ChecksumFn | None = None
         if first.checksum is not None:
-            self.checksum = make_checksum(
+            checksum = make_checksum(
                 first.checksum.algorithm,
                 message.get_signal_by_name(first.checksum.signal),
                 message.length,
@@ -135,28 +115,20 @@ class _MessageInput:
             freshness = FreshnessConfig(
                 timeout_factor=freshness.timeout_factor, period_s=first.period_s
             )
-        self.freshness = Freshness(freshness)
-        names = tuple(used)
-        self.values: Callable[[bytes | bytearray], tuple[Any, ...]] = compile_values(
-            message, list(names)
-        ) or _cantools_values(message, names)
+        super().__init__(
+            message,
+            used,
+            Freshness(freshness),
+            first.counter.signal if first.counter else None,
+            CounterSupervisor(first.counter.config) if first.counter else None,
+            checksum,
+            first.checksum.signal if first.checksum else None,
+        )
 
 
-def _cantools_values(
-    message: Message, names: tuple[str, ...]
-) -> Callable[[bytes | bytearray], tuple[Any, ...]]:
-    decode = message.decode
-
-    def values(payload: bytes | bytearray) -> tuple[Any, ...]:
-        decoded = decode(bytes(payload), decode_choices=False, scaling=True)
-        assert isinstance(decoded, dict)
-        return tuple(decoded.get(name) for name in names)
-
-    return values
-
-
-class VehicleGate:
-    """Classifies frames into :class:`VehicleSample` s; the counters of ``InputGate``."""
+class VehicleGate(FrameGate):
+    """Classifies frames into :class:`VehicleSample` s; the frame rules and counts of
+    :class:`~roadest_can.protocol.frame_rules.FrameGate`, as ``InputGate``."""
 
     def __init__(
         self,
@@ -179,19 +151,7 @@ class VehicleGate:
             for spec in specs:
                 self._by_kind[spec.kind] = inp
         self._wheel_kinds = tuple(k for k in WHEEL_KINDS if k in self._by_kind)
-        self.accepted = 0
-        self.ignored = 0
-        self.rejections: dict[RejectReason, int] = dict.fromkeys(RejectReason, 0)
-        self._log = RateLimitedLog(log, log_interval_s)
-
-    def restart(self) -> None:
-        """The time line of the traffic broke (replay: a long gap, or time going back): every
-        message starts afresh, as never seen, and its counter resynchronises (as
-        :meth:`InputGate.restart`). The learned periods and the counts stay."""
-        for inp in self._inputs.values():
-            inp.freshness.restart()
-            if inp.counter is not None:
-                inp.counter.reset()
+        super().__init__(self._inputs.values(), self.source, log, log_interval_s)
 
     # ----------------------------------------------------------------- queries
     @property
@@ -201,16 +161,6 @@ class VehicleGate:
     @property
     def wheel_kinds(self) -> tuple[InputKind, ...]:
         return self._wheel_kinds
-
-    def can_filters(self) -> list[dict[str, int | bool]]:
-        return [
-            {
-                "can_id": inp.frame_id,
-                "can_mask": 0x1FFFFFFF if inp.is_extended else 0x7FF,
-                "extended": inp.is_extended,
-            }
-            for inp in self._inputs.values()
-        ]
 
     def has(self, kind: InputKind) -> bool:
         return kind in self._by_kind
@@ -223,16 +173,6 @@ class VehicleGate:
         inp = self._by_kind.get(kind)
         return None if inp is None else inp.freshness.validity(t_s)
 
-    def rejections_by_group(self) -> dict[str, int]:
-        groups = {"format": 0, "e2e": 0, "value": 0}
-        for reason, count in self.rejections.items():
-            groups[reason.group] += count
-        return groups
-
-    @property
-    def rejected(self) -> int:
-        return sum(self.rejections.values())
-
     def count(self, reason: RejectReason, t_s: float, detail: object = "") -> None:
         """Count a rejection found after the gate (the estimator's plausibility checks)."""
         self.rejections[reason] += 1
@@ -241,18 +181,6 @@ class VehicleGate:
         )
 
     # ----------------------------------------------------------------- hot path
-    def _reject(self, reason: RejectReason, msg: Frame, detail: object = "") -> None:
-        self.rejections[reason] += 1
-        self._log.warning(
-            reason,
-            msg.timestamp,
-            "rejected frame id %#x at t=%.9g s: %s %s",
-            msg.arbitration_id,
-            msg.timestamp,
-            reason.value,
-            detail,
-        )
-
     def process(self, msg: can.Message | Frame) -> VehicleSample | None:
         """Gate one received frame; ``msg.timestamp`` (s) is its time."""
         frame = msg if isinstance(msg, Frame) else Frame.from_message(msg)
@@ -266,51 +194,9 @@ class VehicleGate:
         return self._process(frame, inp)
 
     def _process(self, msg: Frame, inp: _MessageInput) -> VehicleSample | None:
-        if msg.is_remote_frame:
-            self._reject(RejectReason.REMOTE_FRAME, msg, inp.name)
+        values = self._checked_values(msg, inp)
+        if values is None:
             return None
-        if msg.is_fd is not inp.is_fd:
-            self._reject(RejectReason.FD_MISMATCH, msg, inp.name)
-            return None
-        data = msg.data
-        if len(data) != inp.length or msg.dlc != inp.length:
-            self._reject(RejectReason.WRONG_DLC, msg, f"{len(data)} bytes, want {inp.length}")
-            return None
-        try:
-            values = inp.values(data)
-        except Exception as exc:  # cantools raises several types for undecodable payloads
-            self._reject(RejectReason.DECODE_ERROR, msg, exc)
-            return None
-        if inp.checksum is not None:
-            if values[inp.checksum_index] != inp.checksum(msg.arbitration_id, bytes(data)):
-                self._reject(RejectReason.CRC_MISMATCH, msg, inp.name)
-                return None
-        t_s = msg.timestamp
-        freshness = inp.freshness
-        last_t_s = freshness.last_t_s
-        if not math.isfinite(t_s):
-            self._reject(RejectReason.TIMESTAMP, msg, f"t={t_s}")
-            return None
-        if last_t_s is not None and t_s < last_t_s:
-            if last_t_s - t_s > freshness._timeout_s:
-                freshness.restart()
-                if inp.counter is not None:
-                    inp.counter.reset()
-            self._reject(RejectReason.TIMESTAMP, msg, f"t={t_s} before {last_t_s}")
-            return None
-        counter = inp.counter
-        count: Any = 0
-        if counter is not None:
-            if last_t_s is not None and t_s - last_t_s > freshness._timeout_s:
-                counter.reset()
-            count = values[inp.counter_index]
-            if count is None:
-                self._reject(RejectReason.MISSING_SIGNAL, msg, "counter")
-                return None
-            verdict = counter.check(count)
-            if verdict not in _ACCEPTED_COUNTER:
-                self._reject(_COUNTER_REJECT[verdict], msg, f"counter {count}")
-                return None
         out: dict[InputKind, float] = {}
         dropped: list[InputKind] = []
         for sig in inp.signals:
@@ -323,7 +209,7 @@ class VehicleGate:
                 self._reject(RejectReason.WHEEL_FAULT, msg, sig.kind)
                 dropped.append(sig.kind)
                 continue
-            if not math.isfinite(value):
+            if not _isfinite(value):
                 self._reject(RejectReason.NOT_FINITE, msg, f"{sig.kind}={value}")
                 dropped.append(sig.kind)
                 continue
@@ -338,8 +224,9 @@ class VehicleGate:
                     ratio = 0.0
                 factor *= ratio
             out[sig.kind] = factor * value
-        if counter is not None:
-            counter.commit(count)
-        freshness.observe(t_s)
-        self.accepted += 1
+        t_s = msg.timestamp
+        self._accept(inp, values, t_s)
         return VehicleSample(t_s, inp.name, out, tuple(dropped))
+
+
+_isfinite = math.isfinite
