@@ -33,7 +33,7 @@ KERNEL_MODULES: tuple[str, ...] = (
 #: the per-frame path around the kernels, compiled too because interpreted it costs the replay
 #: target (docs/performance.md, "What is compiled and why"): the frame type, replay's loop over
 #: the frames, the input gate with its checks (the frame rules both gates share, their reject
-#: reasons), the core's tick and the two EKFs' per-sample logic
+#: reasons), the core's tick and the two EKFs' per-sample logic (and what they share)
 PER_FRAME_MODULES: tuple[str, ...] = (
     "roadest_can.frame",
     "roadest_can.replay",
@@ -47,6 +47,7 @@ PER_FRAME_MODULES: tuple[str, ...] = (
     "roadest_can.gateway.inputs",
     "roadest_can.gateway.core",
     "roadest_can.estimators.base",
+    "roadest_can.estimators.wheel_ekf",
     "roadest_can.estimators.pi_ekf",
     "roadest_can.estimators.change_ekf",
     "roadest_can.estimators.innovation",

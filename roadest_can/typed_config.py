@@ -125,3 +125,28 @@ def as_mapping(config: Any) -> Any:
     if isinstance(config, dict):
         return {k: as_mapping(v) for k, v in config.items()}
     return config
+
+
+def require_signs(
+    source: object,
+    config: object,
+    *,
+    positive: tuple[str, ...] = (),
+    non_negative: tuple[str, ...] = (),
+) -> None:
+    """A :class:`ConfigError` (``source``, the field, why) for the first field of ``config`` named
+    in ``positive`` that is not > 0, else the first in ``non_negative`` that is not >= 0 (NaN is
+    neither); for the ``__post_init__`` of config dataclasses."""
+    for names, sign, ok in ((positive, ">", _is_positive), (non_negative, ">=", _is_non_negative)):
+        for name in names:
+            value = getattr(config, name)
+            if not ok(value):
+                raise ConfigError(source, name, f"must be {sign} 0, got {value!r}")
+
+
+def _is_positive(value: float) -> bool:
+    return value > 0
+
+
+def _is_non_negative(value: float) -> bool:
+    return value >= 0

@@ -51,7 +51,8 @@ from roadest_can.estimators.base import (
     snapshot_field,
     step_inputs,
 )
-from roadest_can.estimators.innovation import InnovationGate, UpdateDiagnostics
+from roadest_can.estimators.innovation import InnovationGate
+from roadest_can.estimators.wheel_ekf import WheelSpeedEkf
 from roadest_can.kernels.covariance import (
     is_covariance4,
     joseph_omega_update4,
@@ -71,7 +72,7 @@ REF_NOISE_VARIANCE = 0.1
 REF_SAMPLE_S = 1e-3
 
 
-class ChangeEkf:
+class ChangeEkf(WheelSpeedEkf):
     """Augmented EKF with CUSUM change detection and innovation-based R (module doc)."""
 
     name = "change_ekf"
@@ -140,31 +141,14 @@ class ChangeEkf:
             theta0=self.theta0,
             theta_bounds=self.theta_bounds,
         )
-        self._t = t
-        self._t_meas = t
-        self._t_reset = t
-        self._x = (v, w, 0.0)
-        self._theta = th
+        self._r = self.noise_variance  #: (rad/s)^2, the R in use
+        self._start(t, (v, w, 0.0), th, self.p0[1] + self._r)
         self._P = self._prior_covariance(self.p_theta0)
-        self._u = 0.0
+        self._P_prior = self._P
         self._g1 = 0.0
-        self._innovation = 0.0
-        self._observable = False
-        self._obs_level = 0.0
-        self._r = self.noise_variance
         self._cusum_pos = 0.0
         self._cusum_neg = 0.0
         self._p_theta_cap = self.p_theta_max
-        self._x_prior, self._P_prior, self._theta_prior = self._x, self._P, th
-        self._S = self.p0[1] + self._r
-        self._nis = 0.0
-        self._t_update = t
-        self._gated = False
-        self.gate.restart()
-
-    def predict(self, t_s: float, torque_nm: float) -> None:
-        t, dt, self._u = step_inputs("predict", t_s, self._t, "torque_nm", torque_nm)
-        self._advance(t, dt)
 
     def update(self, t_s: float, omega_rad_s: float) -> None:
         t, dt, y = step_inputs("update", t_s, self._t, "omega_rad_s", omega_rad_s)
@@ -174,14 +158,9 @@ class ChangeEkf:
         P_prior = self._P
         p01, p11, p12, p13 = P_prior[1], P_prior[4], P_prior[5], P_prior[6]
         e = y - w
-        r = self._r
-        S = p11 + r
-        nis = e * e / S
-        self._x_prior, self._P_prior, self._theta_prior = self._x, P_prior, self._theta
-        self._S, self._nis, self._t_update = S, nis, t
-        self._gated = not self.gate.admits(t, nis)
-        if self._gated:  # chi-square gate: the filter stays at its prior (module innovation)
-            self._innovation = e
+        S = p11 + self._r
+        self._P_prior = P_prior
+        if not self._admit(t, e, S):  # chi-square gate: the filter stays at its prior
             return
         settled = t - self._t_reset >= self.reset_hold_s
         observable = settled and abs(self._g1) >= self.observability_threshold
@@ -201,11 +180,8 @@ class ChangeEkf:
         if hi < theta:
             theta = hi
         dt_meas = t - self._t_meas
-        self._innovation = e
-        self._t_meas = t
         self._observable = observable
-        alpha = 1.0 - math.exp(-dt_meas / self.observability_tau_s)
-        self._obs_level += alpha * ((1.0 if observable else 0.0) - self._obs_level)
+        self._after_update(t, e)
         if not (is_covariance4(P) and all_finite(x) and math.isfinite(theta)):
             self._diverged(y)
             return
@@ -293,75 +269,12 @@ class ChangeEkf:
         self._cusum_pos = self._cusum_neg = 0.0
 
     # -- read-only view ----------------------------------------------------------------------
-    @property
-    def t_s(self) -> float:
-        return self._t
+    def _theta_variance(self) -> float:
+        return self._P[9]
 
-    @property
-    def state(self) -> tuple[float, float, float]:
-        return self._x
-
-    @property
-    def x(self) -> np.ndarray:
-        return np.array(self._x)
-
-    @property
-    def P(self) -> np.ndarray:
-        return np.array(sym4_to_rows(self._P))[:3, :3]
-
-    @property
-    def theta(self) -> float:
-        return self._theta
-
-    @property
-    def theta_std(self) -> float:
-        return math.sqrt(self._P[9])
-
-    @property
-    def innovation(self) -> float:
-        return self._innovation
-
-    @property
-    def observable(self) -> bool:
-        return self._observable
-
-    @property
-    def confidence(self) -> float:
-        ref2 = self.theta_std_ref * self.theta_std_ref
-        return self._obs_level * ref2 / (ref2 + self._P[9])
-
-    @property
-    def innovation_variance(self) -> float:
-        """(rad/s)^2, S of the last update (with the R estimate in use)."""
-        return self._S
-
-    @property
-    def nis(self) -> float:
-        """Normalised innovation squared e^2/S of the last update."""
-        return self._nis
-
-    @property
-    def gated(self) -> bool:
-        """The last wheel-speed sample failed the chi-square gate."""
-        return self._gated
-
-    def diagnostics(self) -> UpdateDiagnostics:
-        """The last measurement update (prior, posterior, innovation, S, NIS), filterpy style;
-        ``P`` is the (v, omega, z) block of the augmented covariance."""
-        prior, post = sym4_to_rows(self._P_prior), sym4_to_rows(self._P)
-        return UpdateDiagnostics(
-            self._t_update,
-            np.array(self._x_prior),
-            np.array(prior)[:3, :3],
-            self._theta_prior,
-            np.array(self._x),
-            np.array(post)[:3, :3],
-            self._theta,
-            self._innovation,
-            self._S,
-            self._nis,
-            self._gated,
-        )
+    def _state_covariance(self, prior: bool) -> list[list[float]]:
+        """The (v, omega, z) block of the augmented covariance."""
+        return [row[:3] for row in sym4_to_rows(self._P_prior if prior else self._P)[:3]]
 
     @property
     def noise_variance_estimate(self) -> float:

@@ -38,7 +38,7 @@ from roadest_can.estimators.passivity import PassivityObserver
 from roadest_can.estimators.pi_ekf import PiEkf
 from roadest_can.physics.params import VehicleParams
 from roadest_can.resources import config_path
-from roadest_can.typed_config import build
+from roadest_can.typed_config import build, require_signs
 
 SOURCE = "estimator config"
 
@@ -67,14 +67,6 @@ class Sensitivity(enum.Enum):
     PAPER = "paper"  #: eq. (19) of the paper literally, with the fixed ``paper_sign``
 
 
-def _require(source: str, checks: tuple[tuple[str, float, bool], ...]) -> None:
-    """ConfigError for the first ``(key, value, strict)`` that is not ``> 0`` (strict) or
-    ``>= 0``."""
-    for key, value, strict in checks:
-        if not (value > 0 if strict else value >= 0):
-            raise ConfigError(source, key, f"must be {'>' if strict else '>='} 0, got {value!r}")
-
-
 @dataclass(frozen=True)
 class PiEkfGains:
     """Settings of ``pi_ekf`` (:mod:`roadest_can.estimators.pi_ekf`)."""
@@ -91,10 +83,7 @@ class PiEkfGains:
             raise ConfigError(SOURCE, "K_I", f"must be > 0 (or null for the table), got {self.K_I}")
         if self.paper_sign not in (-1.0, 1.0):
             raise ConfigError(SOURCE, "paper_sign", f"must be -1 or 1, got {self.paper_sign}")
-        _require(
-            SOURCE,
-            (("sensitivity_knee", self.sensitivity_knee, True), ("q_theta", self.q_theta, False)),
-        )
+        require_signs(SOURCE, self, positive=("sensitivity_knee",), non_negative=("q_theta",))
 
     def resolved_k_i(self, noise_variance: float) -> float:
         """``K_I``, or the tuned table's value for ``noise_variance`` (log-interpolated)."""
@@ -111,7 +100,7 @@ class AugmentedEkfGains:
     p_theta0: float = 0.25  #: initial theta variance
 
     def __post_init__(self) -> None:
-        _require(SOURCE, (("q_theta", self.q_theta, False), ("p_theta0", self.p_theta0, True)))
+        require_signs(SOURCE, self, positive=("p_theta0",), non_negative=("q_theta",))
 
 
 @dataclass(frozen=True)
@@ -125,14 +114,7 @@ class AdaptiveEkfGains(AugmentedEkfGains):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        _require(
-            SOURCE,
-            (
-                ("gate", self.gate, False),
-                ("window_s", self.window_s, True),
-                ("q_max", self.q_max, False),
-            ),
-        )
+        require_signs(SOURCE, self, positive=("window_s",), non_negative=("gate", "q_max"))
 
 
 @dataclass(frozen=True)
@@ -145,7 +127,7 @@ class PassivityGains:
     gamma: float = 1.0  #: theta adaptation gain, 1/(rad^2/s^3) (tuned at R = 0.1; 10 noise-free)
 
     def __post_init__(self) -> None:
-        _require(SOURCE, (("l_omega", self.l_omega, True), ("gamma", self.gamma, True)))
+        require_signs(SOURCE, self, positive=("l_omega", "gamma"))
 
 
 @dataclass(frozen=True)
@@ -161,17 +143,11 @@ class ChangeEkfGains:
     noise_window_s: float = 2.0  #: s, averaging of the innovation-based R estimate (0: fixed R)
 
     def __post_init__(self) -> None:
-        _require(
+        require_signs(
             SOURCE,
-            (
-                ("p_theta0", self.p_theta0, True),
-                ("cusum_threshold", self.cusum_threshold, True),
-                ("p_theta_max", self.p_theta_max, True),
-                ("q_theta", self.q_theta, False),
-                ("cusum_drift", self.cusum_drift, False),
-                ("jump_variance", self.jump_variance, False),
-                ("noise_window_s", self.noise_window_s, False),
-            ),
+            self,
+            positive=("p_theta0", "cusum_threshold", "p_theta_max"),
+            non_negative=("q_theta", "cusum_drift", "jump_variance", "noise_window_s"),
         )
 
 
@@ -215,17 +191,17 @@ class EstimatorConfig:
     consistency: ConsistencyChecks = field(default_factory=ConsistencyChecks)
 
     def __post_init__(self) -> None:
-        _require(
+        require_signs(
             SOURCE,
-            (
-                ("noise_variance", self.noise_variance, True),
-                ("theta0", self.theta0, True),
-                ("theta_std_ref", self.theta_std_ref, True),
-                ("observability_tau_s", self.observability_tau_s, True),
-                ("max_substep_s", self.max_substep_s, True),
-                ("observability_threshold", self.observability_threshold, False),
-                ("reset_hold_s", self.reset_hold_s, False),
+            self,
+            positive=(
+                "noise_variance",
+                "theta0",
+                "theta_std_ref",
+                "observability_tau_s",
+                "max_substep_s",
             ),
+            non_negative=("observability_threshold", "reset_hold_s"),
         )
         for key, n in (("q_c", 3), ("p0", 3), ("theta_bounds", 2)):
             value = getattr(self, key)

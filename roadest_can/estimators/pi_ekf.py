@@ -63,7 +63,8 @@ from roadest_can.estimators.base import (
     snapshot_field,
     step_inputs,
 )
-from roadest_can.estimators.innovation import InnovationGate, UpdateDiagnostics
+from roadest_can.estimators.innovation import InnovationGate
+from roadest_can.estimators.wheel_ekf import WheelSpeedEkf
 from roadest_can.kernels.covariance import (
     is_covariance,
     is_covariance4,
@@ -86,7 +87,7 @@ logger = logging.getLogger(__name__)
 PAPER_SAMPLE_S = 1e-3  #: K_I is defined per this sample period (the paper's 1 kHz)
 
 
-class PiEkf:
+class PiEkf(WheelSpeedEkf):
     """The PI-EKF (module doc); built by :func:`roadest_can.estimators.config.make_estimator`."""
 
     name = "pi_ekf"
@@ -153,32 +154,15 @@ class PiEkf:
             theta_bounds=self.theta_bounds,
         )
         lo, hi = self.theta_bounds
-        self._t = t
-        self._t_meas = t
-        self._t_reset = t
-        self._x = (v, w, 0.0)
+        self._start(t, (v, w, 0.0), th, self.p0[1] + self.noise_variance)
         self._P: Sym3 = (self.p0[0], 0.0, 0.0, self.p0[1], 0.0, self.p0[2])
+        self._P_prior: Sym3 = self._P
         self._W = (0.0, 0.0, 0.0)  # d x / d theta
         self._G = (0.0, 0.0, 0.0)  # d f / d theta at the current estimate
-        self._theta = th
         self._theta_var = (0.5 * (hi - lo)) ** 2
         # the reset hold (module doc): while it lasts P is joint with theta, through cov(x, theta)
         self._holding = self.reset_hold_s > 0
         self._c: Vec3 = (0.0, 0.0, 0.0)  # cov(x, theta) while holding; zeros after it
-        self._u = 0.0
-        self._innovation = 0.0
-        self._observable = False
-        self._obs_level = 0.0
-        self._x_prior, self._P_prior, self._theta_prior = self._x, self._P, th
-        self._S = self.p0[1] + self.noise_variance
-        self._nis = 0.0
-        self._t_update = t
-        self._gated = False
-        self.gate.restart()
-
-    def predict(self, t_s: float, torque_nm: float) -> None:
-        t, dt, self._u = step_inputs("predict", t_s, self._t, "torque_nm", torque_nm)
-        self._advance(t, dt)
 
     def update(self, t_s: float, omega_rad_s: float) -> None:
         t, dt, y = step_inputs("update", t_s, self._t, "omega_rad_s", omega_rad_s)
@@ -194,6 +178,7 @@ class PiEkf:
         s0, s1, s2 = self._W
         e = y - w
         S = p11 + self.noise_variance
+        self._P_prior = self._P
         if not self._admit(t, e, S):
             return
         k0, k1, k2 = p01 / S, p11 / S, p12 / S
@@ -223,17 +208,6 @@ class PiEkf:
         self._x, self._P, self._W, self._theta = x, P, W, theta
 
     # -- internals ---------------------------------------------------------------------------
-    def _admit(self, t: float, e: float, S: float) -> bool:
-        """Record the prior and the innovation statistics; False if the chi-square gate rejects
-        the sample (then the filter stays at its prior, as if the sample had not come)."""
-        nis = e * e / S
-        self._x_prior, self._P_prior, self._theta_prior = self._x, self._P, self._theta
-        self._S, self._nis, self._t_update = S, nis, t
-        self._gated = not self.gate.admits(t, nis)
-        if self._gated:
-            self._innovation = e
-        return not self._gated
-
     def _integral_gain(self, t: float) -> float:
         """``K_I (dt/1 ms) d`` of eq. (19) for a measurement at ``t``; sets ``observable``."""
         scale = self.k_i * (t - self._t_meas) / PAPER_SAMPLE_S
@@ -247,12 +221,6 @@ class PiEkf:
             return 0.0
         return scale * self._G[1] / (strength + self.sensitivity_knee)
 
-    def _after_update(self, t: float, e: float) -> None:
-        alpha = 1.0 - math.exp(-(t - self._t_meas) / self.observability_tau_s)
-        self._obs_level += alpha * ((1.0 if self._observable else 0.0) - self._obs_level)
-        self._innovation = e
-        self._t_meas = t
-
     def _update_joint(self, t: float, y: float) -> None:
         """The measurement update on the joint covariance of ``(x, theta)`` (reset hold)."""
         v, w, z = self._x
@@ -260,6 +228,7 @@ class PiEkf:
         p01, p11, p12 = P_prior[1], P_prior[4], P_prior[5]
         e = y - w
         S = p11 + self.noise_variance
+        self._P_prior = self._P
         if not self._admit(t, e, S):
             return
         k0, k1, k2 = p01 / S, p11 / S, p12 / S
@@ -377,74 +346,12 @@ class PiEkf:
         """True during the reset hold, while P is joint with theta (module doc)."""
         return self._holding
 
-    @property
-    def t_s(self) -> float:
-        return self._t
+    def _theta_variance(self) -> float:
+        return self._theta_var
 
-    @property
-    def state(self) -> tuple[float, float, float]:
-        return self._x
-
-    @property
-    def x(self) -> np.ndarray:
-        return np.array(self._x)
-
-    @property
-    def P(self) -> np.ndarray:
-        return np.array(sym_to_rows(self._P))
-
-    @property
-    def theta(self) -> float:
-        return self._theta
-
-    @property
-    def theta_std(self) -> float:
-        return math.sqrt(self._theta_var)
-
-    @property
-    def innovation(self) -> float:
-        return self._innovation
-
-    @property
-    def observable(self) -> bool:
-        return self._observable
-
-    @property
-    def innovation_variance(self) -> float:
-        """(rad/s)^2, S of the last update."""
-        return self._S
-
-    @property
-    def nis(self) -> float:
-        """Normalised innovation squared e^2/S of the last update."""
-        return self._nis
-
-    @property
-    def gated(self) -> bool:
-        """The last wheel-speed sample failed the chi-square gate."""
-        return self._gated
-
-    def diagnostics(self) -> UpdateDiagnostics:
-        """The last measurement update (prior, posterior, innovation, S, NIS), filterpy style.
-        During the reset hold ``P`` holds the covariance given theta's joint one."""
-        return UpdateDiagnostics(
-            self._t_update,
-            np.array(self._x_prior),
-            np.array(sym_to_rows(self._P_prior)),
-            self._theta_prior,
-            np.array(self._x),
-            np.array(sym_to_rows(self._P)),
-            self._theta,
-            self._innovation,
-            self._S,
-            self._nis,
-            self._gated,
-        )
-
-    @property
-    def confidence(self) -> float:
-        ref2 = self.theta_std_ref * self.theta_std_ref
-        return self._obs_level * ref2 / (ref2 + self._theta_var)
+    def _state_covariance(self, prior: bool) -> list[list[float]]:
+        """During the reset hold ``P`` is the covariance given theta of the joint one."""
+        return sym_to_rows(self._P_prior if prior else self._P)
 
     def snapshot(self) -> dict[str, Any]:
         """The state; during the reset hold also ``cov_x_theta`` (``P`` is joint with theta)."""

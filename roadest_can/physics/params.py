@@ -10,6 +10,7 @@ from typing import Any
 
 from roadest_can.errors import ConfigError
 from roadest_can.resources import config_path
+from roadest_can.typed_config import require_signs
 from roadest_can.yamlfile import load_yaml
 
 
@@ -45,12 +46,12 @@ class VehicleParams:
                 if not math.isfinite(value):
                     raise ConfigError("vehicle params", field.name, f"not finite: {value!r}")
         positive = ("sigma0", "sigma1", "mu_c", "mu_s", "v_s", "L", "r", "m", "J", "Fn", "kappa")
-        for name in positive + ("abs_eps_m_s", "abs_eps_rad_s"):
-            if getattr(self, name) <= 0:
-                raise ConfigError("vehicle params", name, "must be > 0")
-        for name in ("sigma2", "sigma_omega"):
-            if getattr(self, name) < 0:
-                raise ConfigError("vehicle params", name, "must be >= 0")
+        require_signs(
+            "vehicle params",
+            self,
+            positive=(*positive, "abs_eps_m_s", "abs_eps_rad_s"),
+            non_negative=("sigma2", "sigma_omega"),
+        )
         if self.mu_s < self.mu_c:
             raise ConfigError("vehicle params", "mu_s", "must be >= mu_c")
 

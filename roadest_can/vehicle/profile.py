@@ -21,7 +21,7 @@ from typing import Any
 from roadest_can.errors import ConfigError
 from roadest_can.physics.params import VehicleParams
 from roadest_can.resources import data_path
-from roadest_can.typed_config import build, load_yaml
+from roadest_can.typed_config import build, load_yaml, require_signs
 
 GRAVITY_M_S2 = 9.81  #: m/s^2, standard gravity (the value the one-wheel model's configs assume)
 
@@ -77,12 +77,12 @@ class TyreParams:
     abs_eps_rad_s: float = 1.0e-3  #: rad/s, smoothing of |omega|
 
     def __post_init__(self) -> None:
-        for name in ("sigma0", "sigma1", "mu_c", "mu_s", "v_s", "L", "kappa"):
-            if not getattr(self, name) > 0:
-                raise ConfigError("tyre", name, "must be > 0")
-        for name in ("sigma2", "sigma_omega"):
-            if getattr(self, name) < 0:
-                raise ConfigError("tyre", name, "must be >= 0")
+        require_signs(
+            "tyre",
+            self,
+            positive=("sigma0", "sigma1", "mu_c", "mu_s", "v_s", "L", "kappa"),
+            non_negative=("sigma2", "sigma_omega"),
+        )
         if self.mu_s < self.mu_c:
             raise ConfigError("tyre", "mu_s", "must be >= mu_c")
 
@@ -133,13 +133,18 @@ class VehicleProfile:
     normal_load_n: float | None = None
 
     def __post_init__(self) -> None:
-        positive = ("mass_kg", "wheel_inertia_kg_m2", "cg_height_m", "wheelbase_m")
-        for name in positive + ("air_density_kg_m3",):
-            if not getattr(self, name) > 0:
-                raise ConfigError("profile", name, "must be > 0")
-        for name in ("drag_area_m2", "rolling_resistance"):
-            if not getattr(self, name) >= 0:
-                raise ConfigError("profile", name, "must be >= 0")
+        require_signs(
+            "profile",
+            self,
+            positive=(
+                "mass_kg",
+                "wheel_inertia_kg_m2",
+                "cg_height_m",
+                "wheelbase_m",
+                "air_density_kg_m3",
+            ),
+            non_negative=("drag_area_m2", "rolling_resistance"),
+        )
         if not 0.0 < self.front_load_share < 1.0:
             raise ConfigError("profile", "front_load_share", "must be in (0, 1)")
         if self.rolling_resistance > 0.1:

@@ -66,6 +66,8 @@ def test_every_flat_key_names_an_existing_group_field():
         ({"K_I": -1.0}, "estimator.K_I", "must be > 0"),
         ({"adaptive_window_s": 0.0}, "estimator.adaptive_window_s", "must be > 0"),
         ({"pi_ekf": {"K_I": -1.0}}, "estimator.pi_ekf.K_I", "must be > 0"),
+        ({"change": {"jump_variance": -0.1}}, "estimator.change.jump_variance", "must be >= 0"),
+        ({"passivity": {"gamma": 0.0}}, "estimator.passivity.gamma", "must be > 0, got 0.0"),
         ({"q_theta": 0.1, "pi_ekf": {"q_theta": 0.2}}, "estimator.q_theta", "given twice"),
         ({"kind": "ukf"}, "estimator.kind", "'ukf' is not one of: change_ekf, pi_ekf"),
         ({"pi_ekf": {"sensitivity": "x"}}, "estimator.pi_ekf.sensitivity", "is not one of"),
