@@ -31,6 +31,7 @@ from roadest_can.gateway.assembly import build_core  # noqa: E402
 from roadest_can.gateway.config import load_gateway_config  # noqa: E402
 from roadest_can.gateway.core import estimator_status_frame, road_estimate_frame  # noqa: E402
 from roadest_can.gateway.daemon import apply_vehicle_flags  # noqa: E402
+from roadest_can.protocol.kinds import InputKind  # noqa: E402
 from roadest_can.replay import replay  # noqa: E402
 from roadest_can.vehicle.estimator import (  # noqa: E402
     WHEEL_KIND,
@@ -80,14 +81,14 @@ def main() -> None:
     samples = [s for s in map(core.gate.process, frames) if s is not None]
     samples.sort(key=lambda s: s.t_s)
     steps = []
-    held: dict[str, float] = {}
+    held: dict[InputKind, float] = {}
     for sample in samples:
         wheels = {KIND_WHEEL[k]: v for k, v in sample.values.items() if k in KIND_WHEEL}
         held.update({k: v for k, v in sample.values.items() if k not in KIND_WHEEL})
-        pressed = held.get("brake_pressed")
-        inputs = VehicleInputs(accel_m_s2=held.get("accel_x"),
+        pressed = held.get(InputKind.BRAKE_PRESSED)
+        inputs = VehicleInputs(accel_m_s2=held.get(InputKind.ACCEL_X),
                                brake_pressed=None if pressed is None else pressed != 0.0,
-                               brake_pressure=held.get("brake_pressure"))  # fmt: skip
+                               brake_pressure=held.get(InputKind.BRAKE_PRESSURE))  # fmt: skip
         if wheels:
             steps.append((sample.t_s, wheels, inputs))
     variants = {
