@@ -30,6 +30,7 @@ import re
 import subprocess
 import sys
 import time
+from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -40,6 +41,7 @@ from hil_helpers import REPO, Procs, ecu_log, gateway_config, stats_lines
 from vcan_helpers import CHANNEL, Candump, run_tool
 
 from roadest_can.canlog import parse_line
+from roadest_can.commands.score import ScoreCollector
 from roadest_can.protocol.codec import Encoder, decode_frame
 
 pytestmark = pytest.mark.vcan
@@ -48,6 +50,9 @@ DBC = "dbc/roadest.dbc"
 PERIOD_S = 0.010  #: s, the loop and RoadEstimate period of configs/hil/gateway_100hz.yaml
 THETA_LSB = 0.002 + 1e-9  #: RoadEstimate's theta resolution (rounded or truncated: one step)
 COMPARED_FROM_S = 0.5  #: s after the first input frame
+#: fewest live estimates compared with the replay: a tenth of the 12 s run's 1,200 cycles, so
+#: that a trajectory through the scenario's three theta steps is compared, not a few points
+MIN_COMPARED = 120
 N_WRONG_DLC, N_REMOTE, N_BAD_CRC = 7, 3, 5
 DECODED = re.compile(
     r"^\((?P<t>[0-9.]+)\) \S+ 300#\S+ :: RoadEstimate\(.*\btheta: (?P<theta>[0-9.]+)"
@@ -61,6 +66,7 @@ class PlayedRun:
     replay_csv: Path
     gateway_log: str
     replay_summary: str  #: the replay's summary line (stderr)
+    recorder_dropped: int  #: frames candump's own socket dropped (its DROPCOUNT lines)
 
 
 def bad_crc_frame() -> str:
@@ -92,6 +98,7 @@ def played(tmp_path_factory: pytest.TempPathFactory) -> PlayedRun:
         assert player.wait_exit(120) == 0, player.text()
         time.sleep(1.0)  # the last estimates and a final EstimatorStatus
         lines = recorder.stop()
+        recorder_dropped = recorder.dropped
         assert gateway.stop() == 0, gateway.text()
     finally:
         procs.close()
@@ -113,7 +120,9 @@ def played(tmp_path_factory: pytest.TempPathFactory) -> PlayedRun:
         capture_output=True, text=True, timeout=600, check=False,
     )  # fmt: skip
     assert done.returncode == 0, done.stderr
-    return PlayedRun(recording, received, replay_csv, gateway.text(), done.stderr.strip())
+    return PlayedRun(
+        recording, received, replay_csv, gateway.text(), done.stderr.strip(), recorder_dropped
+    )
 
 
 def cantools_thetas(recording: Path) -> tuple[np.ndarray, np.ndarray]:
@@ -140,16 +149,46 @@ def wheel_speed_times(log: Path) -> np.ndarray:
                      if line.split()[2].startswith("100#")])  # fmt: skip
 
 
+def test_the_recording_accounts_for_every_roadestimate_cycle(played):
+    """The gateway's output rule (docs/gateway.md): each RoadEstimate deadline is sent or, when
+    the loop ran late past it, counted skipped on EstimatorStatus (``overruns``). So between the
+    first and the last EstimatorStatus of the recording, the RoadEstimates recorded, those the
+    E2E counter says are missing (sent, but lost by the recorder's socket) and the cycles
+    counted skipped make up span / period, give or take the gateway's worst lateness: whatever
+    the load, nothing is lost silently."""
+    collector = ScoreCollector()
+    for line in played.recording.read_text().splitlines():
+        collector.add(parse_line(line))
+    books = collector.output_accounting()
+    final = stats_lines(played.gateway_log)[-1]
+    late_max_s = float(final["late_max"].removesuffix("us")) * 1e-6
+    cycles = books["span_s"] / PERIOD_S
+    accounted = books["received"] + collector.estimates_lost + books["skipped"]
+    slack = late_max_s / PERIOD_S + 1
+    print(
+        f"HIL canplayer books: {cycles:.0f} cycles, {books['received']} recorded,"
+        f" {collector.estimates_lost} lost by the recorder (candump dropped"
+        f" {played.recorder_dropped}), {books['skipped']} skipped; late_max {late_max_s:.3f} s"
+    )
+    assert books["span_s"] > 10.0  # the 12 s scenario, EstimatorStatus every 100 ms
+    assert abs(accounted - cycles) <= slack, (cycles, accounted, slack, books, final)
+    assert collector.bad_frames == Counter(), collector.bad_frames
+    # a frame candump dropped is a counter gap or no frame at all; none was dropped unseen
+    assert collector.estimates_lost <= played.recorder_dropped
+
+
 def test_recorded_estimates_decode_with_cantools_and_match_replay(played):
     t_live, theta_live = cantools_thetas(played.recording)
-    assert len(t_live) > 300, "too few RoadEstimate frames decoded by cantools"
+    # enough estimates for the trajectory to be compared (each cycle is accounted for by the
+    # test above; a starved gateway sends fewer and counts the rest skipped)
+    assert len(t_live) >= MIN_COMPARED, "too few RoadEstimate frames decoded by cantools"
     order = np.argsort(t_live, kind="stable")
     t_live, theta_live = t_live[order], theta_live[order]
     replay = np.genfromtxt(played.replay_csv, delimiter=",", names=True, dtype=None, encoding=None)
     t_rep, theta_rep = replay["t_s"], replay["theta"]
     t0 = first_input_time(played.recording)  # times from the first input frame on the bus
     compared = t_live - t0 >= COMPARED_FROM_S  # to the end: the gateway holds its final state
-    assert compared.sum() > 300, "the live estimates do not cover the compared time"
+    assert compared.sum() >= MIN_COMPARED, "the live estimates do not cover the compared time"
     kept = t_rep - t0 >= COMPARED_FROM_S
     assert theta_rep[kept].max() - theta_rep[kept].min() > 0.4  # the trajectory moves (1 -> 1.67)
     # Live, each RoadEstimate is the filter's state after the inputs received before its tick;

@@ -118,7 +118,7 @@ def test_link_down_and_up_mid_run_is_reported_and_recovered(procs, tmp_path, pap
 def test_foreign_flood_is_kept_out_by_the_kernel_filter(procs, tmp_path, paper_log, vcan0):
     config = gateway_config(tmp_path)
     gateway = procs.gateway(config)
-    before = link_packets(vcan0)
+    before, drops_before = link_packets(vcan0), link_drops(vcan0)
     # full rate (-g 0), random extended ids, random length and data; -i: ignore ENOBUFS
     flood = procs.start("cangen", "cangen", "-g", "0", "-e", "-I", "r", "-L", "r", "-D", "r",
                         "-i", vcan0)  # fmt: skip
@@ -132,22 +132,36 @@ def test_foreign_flood_is_kept_out_by_the_kernel_filter(procs, tmp_path, paper_l
     finally:
         listener.shutdown()
     flooded = link_packets(vcan0) - before
+    dropped = link_drops(vcan0) - drops_before
     assert gateway.alive(), gateway.text()
     assert gateway.stop() == 0, gateway.text()
 
     final = stats_lines(gateway.text())[-1]
     played_inputs = sum(1 for line in paper_log.read_text().splitlines()
                         if " 100#" in line or " 101#" in line)  # fmt: skip
+    rejected = {} if final["rejected"] == "none" else dict(
+        r.split("=") for r in final["rejected"].split(",")
+    )  # fmt: skip
     print(f"HIL flood: {flooded} frames on {vcan0} during the run ({played_inputs} inputs,"
-          f" kernel rx drops {link_drops(vcan0)});"
+          f" kernel rx drops {dropped});"
           f" gateway rx={final['rx']} accepted={final['accepted']} ignored={final['ignored']}"
-          f" overflow={final['overflow']} overruns={final['overruns']}")  # fmt: skip
+          f" rejected={final['rejected']} overflow={final['overflow']}"
+          f" overruns={final['overruns']}")  # fmt: skip
     assert flooded > 10 * played_inputs  # it was a flood
     assert final["ignored"] == "0"  # not one foreign frame reached the gateway's socket
-    assert int(final["rx"]) == int(final["accepted"])  # everything it received was an input
-    # the kernel may drop frames of any sender when its backlog overflows: most inputs arrive
-    assert int(final["accepted"]) >= 0.9 * played_inputs
-    assert final["overflow"] == "0" and final["rejected"] == "none"
+    assert final["overflow"] == "0"
+    # the books: every frame received was an input, accepted or rejected
+    rx, accepted = int(final["rx"]), int(final["accepted"])
+    assert rx == accepted + sum(int(n) for n in rejected.values()), final
+    # Under a full-rate flood the kernel's input backlog overflows and drops frames of any
+    # sender (counted on the link); the gateway's own socket, with its enlarged queue, drops
+    # none. So the inputs it missed are at most the link's drops, and its only rejections are
+    # the E2E counter's verdicts on the gaps they left: per gap, one frame whose counter jumped
+    # and ``sync_frames`` (1) before the sequence is trusted again.
+    missed = played_inputs - rx
+    assert 0 <= missed <= dropped, (missed, dropped, final)
+    assert set(rejected) <= {"counter_jump", "counter_sync"}, final
+    assert sum(int(n) for n in rejected.values()) <= 2 * missed, (missed, final)
     assert all(1.2 < e["theta"] < 2.0 for e in after)  # it estimated through to snow (1.67)
 
 

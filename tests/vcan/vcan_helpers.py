@@ -9,6 +9,8 @@ import time
 import can
 import pytest
 
+from roadest_can.gateway.receive_queue import RECEIVE_QUEUE_BYTES
+
 CHANNEL = "vcan0"
 #: an id no test uses for payload: marks "recorder is listening" and "end of traffic"
 SENTINEL_ID = 0x7FF
@@ -46,9 +48,12 @@ class Candump:
     def __init__(self, channel: str, tx: can.BusABC) -> None:
         self.tx = tx
         self.proc = subprocess.Popen(
-            ["candump", "-L", channel], stdout=subprocess.PIPE, text=True, bufsize=1
-        )
+            ["candump", "-L", "-r", str(RECEIVE_QUEUE_BYTES), channel],
+            stdout=subprocess.PIPE, text=True, bufsize=1,
+        )  # fmt: skip
         self.lines: list[str] = []
+        #: frames candump's socket dropped (its ``DROPCOUNT`` lines: SO_RXQ_OVFL), not recorded
+        self.dropped = 0
         self._listening = threading.Event()
         self._ended = threading.Event()
         self._reader = threading.Thread(target=self._read, daemon=True)
@@ -57,6 +62,9 @@ class Candump:
     def _read(self) -> None:
         assert self.proc.stdout is not None
         for line in self.proc.stdout:
+            if line.startswith("DROPCOUNT:"):  # "DROPCOUNT: dropped N CAN frame(s) on ..."
+                self.dropped += int(line.split()[2])
+                continue
             self.lines.append(line.rstrip("\n"))
             if line.rstrip().endswith(self.START):
                 self._listening.set()

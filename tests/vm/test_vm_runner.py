@@ -59,3 +59,12 @@ def test_cpu_count_from_the_environment(monkeypatch, value):
             runner._cpus()
     else:
         assert runner._cpus() == 1
+
+
+def test_the_emulator_runs_ahead_of_the_hosts_other_work_where_allowed(monkeypatch):
+    argv = ["qemu-system-x86_64", "-accel", "tcg"]
+    monkeypatch.setattr(runner.os, "geteuid", lambda: 0)
+    assert runner.prioritised(argv) == ["nice", "-n", str(runner.QEMU_NICENESS), *argv]
+    assert runner.QEMU_NICENESS < 0
+    monkeypatch.setattr(runner.os, "geteuid", lambda: 1000)  # a user cannot raise priority
+    assert runner.prioritised(argv) == argv

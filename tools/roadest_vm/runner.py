@@ -68,6 +68,21 @@ class VmRun:
         return self.serial_log.read_text(errors="replace")
 
 
+#: niceness of the emulator when the harness may raise priority (root): a busy host (a test
+#: worker, a build, another user's job) then takes its CPU from its own processes and not from
+#: the guest, whose HIL tests play 100 Hz traffic in real time (a starved TCG guest stalls for
+#: hundreds of ms, and the tests' books, which count what a stall skips, stay right, but the
+#: ECU skips frames and the run says less)
+QEMU_NICENESS = -10
+
+
+def prioritised(argv: list[str]) -> list[str]:
+    """``argv`` under ``nice -n QEMU_NICENESS`` where that is allowed (root), else as it is."""
+    if os.geteuid() != 0 or shutil.which("nice") is None:
+        return argv
+    return ["nice", "-n", str(QEMU_NICENESS), *argv]
+
+
 def build_image(cache: Path | None = None) -> VmImage:
     """Download and unpack the kernel and build the initramfs, unless they are cached."""
     directory = cache or vm_cache.cache_dir()
@@ -188,7 +203,7 @@ def run_in_vm(
     start = time.monotonic()
     try:
         proc = subprocess.Popen(
-            qemu.command_line(spec),
+            prioritised(qemu.command_line(spec)),
             stdin=subprocess.DEVNULL,
             stdout=subprocess.PIPE,
             stderr=subprocess.STDOUT,
