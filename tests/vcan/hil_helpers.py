@@ -154,6 +154,39 @@ def stats_lines(text: str) -> list[dict[str, str]]:
     return out
 
 
+def parse_stats(line: str) -> dict[str, str]:
+    """A stats line (``status=... accepted=... rejected=a=1,b=2 ...``) as a dict."""
+    return dict(part.split("=", 1) for part in line.split() if "=" in part)
+
+
+def rejected_total(stats: dict[str, str]) -> int:
+    rejected = stats.get("rejected", "none")
+    return 0 if rejected == "none" else sum(int(r.split("=")[1]) for r in rejected.split(","))
+
+
+def wait_settled(status_file: Path, quiet_s: float = 2.0) -> dict[str, str]:
+    """The gateway's stats (from its status file) once two of its writes ``quiet_s`` or more
+    apart (by the writes' own times: a stalled loop writes nothing) show the same frames read,
+    every one judged (accepted, ignored or rejected): a gateway starved of CPU works through
+    the frames queued for it later than the sender sent them."""
+    first: dict[str, Any] = {}
+
+    def settled() -> dict[str, str] | None:
+        status = read_status_file(status_file)
+        stats = parse_stats(status["detail"]) if status else {}
+        if status is None or "rx" not in stats:
+            return None
+        written_s = float(status["updated_monotonic_s"])
+        if stats["rx"] != first.get("rx"):
+            first.update(rx=stats["rx"], written_s=written_s)
+            return None
+        judged = int(stats["accepted"]) + int(stats["ignored"]) + rejected_total(stats)
+        quiet = written_s - first["written_s"] >= quiet_s
+        return stats if quiet and judged == int(stats["rx"]) else None
+
+    return wait_until(settled, "the gateway to judge every frame it received")
+
+
 def read_status_file(path: Path) -> dict[str, Any] | None:
     """The gateway's health status JSON, or None while it is absent or being replaced."""
     try:

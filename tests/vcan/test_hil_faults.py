@@ -24,6 +24,7 @@ from hil_helpers import (
     read_status_file,
     split_log,
     stats_lines,
+    wait_settled,
     wait_until,
 )
 from vcan_helpers import CHANNEL, ip_link
@@ -127,6 +128,7 @@ def test_foreign_flood_is_kept_out_by_the_kernel_filter(procs, tmp_path, paper_l
         player = procs.start("canplayer", "canplayer", "-I", str(paper_log), f"{vcan0}={vcan0}")
         assert player.wait_exit(120) == 0, player.text()
         flood.stop()
+        wait_settled(tmp_path / "status.json")  # a starved gateway may still be catching up
         flush(listener)
         after = estimates(listener, 5)  # inputs stopped: the last estimate is held and sent
     finally:

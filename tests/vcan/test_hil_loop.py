@@ -23,6 +23,8 @@ import re
 import pytest
 from hil_helpers import SCORER_READY, Procs, gateway_config, stats_lines
 
+from roadest_vm.pytest_plugin import NOT_REAL_TIME
+
 pytestmark = pytest.mark.vcan
 
 SCENARIO_S = 12.0  #: s, duration of paper_100hz
@@ -59,18 +61,6 @@ def test_ecu_gateway_and_scorer_processes_meet_the_ise_bound(procs, tmp_path):
     result = json.loads(report.read_text())
     score = result["score"]
     print(f"HIL loop: {scorer.text().strip().splitlines()[-1]}")
-    # the whole 12 s run was seen, at the 100 Hz truth rate and the 10 ms estimate cycle
-    # (the ECU skips frames it is more than --max-late behind on rather than bursting them: with
-    # the default 5 ms, under TCG on a loaded host, that was 16-41 % of them)
-    assert result["truth_frames"] >= 0.7 * 1201
-    assert result["truth_span_s"] >= 11.5
-    # the ECU plays on its own clock; if it cannot keep real time, every frame's time is
-    # stretched against the simulated dynamics and the score means nothing: say so
-    assert result["truth_span_s"] < 1.25 * SCENARIO_S, (
-        f"the virtual ECU took {result['truth_span_s']:.1f} s of wall time for the"
-        f" {SCENARIO_S:.0f} s scenario: this machine is too slow or loaded for it"
-        f" (roadest-can ecu generates the traffic while playing)"
-    )
     # The gateway's output rule under load (GatewayCore, OutputSchedule): every RoadEstimate
     # deadline is either sent or, when the loop ran late past it, counted on EstimatorStatus
     # (``overruns``), never lost silently. So, whatever the load, between two EstimatorStatus
@@ -91,8 +81,6 @@ def test_ecu_gateway_and_scorer_processes_meet_the_ise_bound(procs, tmp_path):
     assert abs(accounted - cycles) <= slack, (cycles, accounted, slack, result)
     assert int(stopped_stats["estimates"]) >= books["received"] + result["estimates_lost"]
     assert result["bad_frames"] == {}
-    assert score["ise_theta"] < ISE_BOUND
-    assert score["final_theta_error"] < FINAL_ERROR_BOUND
     # the gateway accepted the ECU's frames and rejected none of them, but for the counter jumps
     # that frames the ECU skipped (late, see above) rightly cause
     stopped = gateway.text().splitlines()[-1]
@@ -102,3 +90,21 @@ def test_ecu_gateway_and_scorer_processes_meet_the_ise_bound(procs, tmp_path):
     skipped = int(re.search(r"'late_skipped': (\d+)", ecu.text()).group(1))
     assert set(reasons) <= {"counter_jump", "counter_sync"}, stopped
     assert not reasons or skipped > 0, (stopped, ecu.text())
+    assert result["truth_span_s"] >= 11.5  # the whole 12 s run was seen
+    # The ISE says how closely the gateway followed the plant only if the plant ran in real
+    # time: the ECU plays on its own clock and skips the frames it is more than --max-late
+    # behind on rather than bursting them (with the default 5 ms, under TCG on a loaded host,
+    # 16-41 % of them); one that skipped 30 % of its 1,201 truth frames, or took a quarter
+    # longer than the scenario, played another experiment (a host that gives the emulated VM
+    # too little CPU). The books and the rejections above hold whatever the load.
+    truth_share = result["truth_frames"] / 1201
+    stretch = result["truth_span_s"] / SCENARIO_S
+    if truth_share < 0.7 or stretch >= 1.25:
+        pytest.skip(
+            f"{NOT_REAL_TIME} the virtual ECU did not run in real time ({truth_share:.0%} of"
+            f" its truth frames sent, {result['truth_span_s']:.1f} s of wall time for the"
+            f" {SCENARIO_S:.0f} s scenario): this host gave the VM too little CPU to score"
+            f" the ISE; books checked"
+        )
+    assert score["ise_theta"] < ISE_BOUND
+    assert score["final_theta_error"] < FINAL_ERROR_BOUND

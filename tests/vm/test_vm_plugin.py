@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pytest
 
+from roadest_vm import pytest_plugin
 from roadest_vm.vcan import native_vcan_problem
 
 CONFTEST = 'pytest_plugins = ["roadest_vm.pytest_plugin"]\n'
@@ -86,3 +87,10 @@ def test_an_unknown_route_is_a_usage_error(tmp_path):
     done = run_pytest(tmp_path, ROADEST_VCAN="sometimes")
     assert done.returncode == 4
     assert "ROADEST_VCAN='sometimes': expected auto, native or vm" in done.stderr
+
+
+def test_ci_accepts_only_a_not_real_time_skip_from_inside_the_vm():
+    ci, local = {"CI": "true"}, {}
+    assert not pytest_plugin.skip_allowed("no vcan0 here", ci)
+    assert pytest_plugin.skip_allowed(f"{pytest_plugin.NOT_REAL_TIME} 41 % of frames", ci)
+    assert pytest_plugin.skip_allowed("no vcan0 here", local)

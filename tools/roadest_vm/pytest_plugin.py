@@ -9,7 +9,9 @@ the selected ``vcan`` items are routed:
   with ``ROADEST_IN_VM=1`` (so the inner run takes the native route on the guest's vcan0), and each
   proxy then reports its own test's outcome from the inner JUnit XML, failure text included;
 * if the VM cannot be built or booted, every proxy fails with the reason. Nothing is skipped for
-  lack of vcan; a test that skips itself inside the VM fails instead when ``CI=true``.
+  lack of vcan; a test that skips itself inside the VM fails instead when ``CI=true``, unless
+  its reason starts with :data:`NOT_REAL_TIME` (the host gave the guest too little CPU for a
+  real-time measurement, after the test checked what holds under any load).
 
 The ``systemd``-marked tests (``tests/systemd``, ``make test-systemd``) always run in the systemd
 guest (:mod:`roadest_vm.rootfs`): the same proxies, one boot for all of them, the inner
@@ -22,6 +24,7 @@ from __future__ import annotations
 import os
 import sys
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -44,6 +47,18 @@ from roadest_vm.vcan import native_vcan_problem
 
 MARK = "vcan"
 SYSTEMD_MARK = "systemd"
+#: the start of the one skip reason CI accepts from inside the VM: a real-time figure (the ISE
+#: of a live loop) that the run could not measure because the emulated guest was starved of CPU
+#: (the test says by how much, and checked its load-independent rules first)
+NOT_REAL_TIME = "not real time:"
+
+
+def skip_allowed(reason: str, environ: Mapping[str, str]) -> bool:
+    """May a vcan test skip itself inside the VM? Not under ``CI=true`` (a skip there would hide
+    a missing bus), but for a real-time figure the starved guest could not measure."""
+    return environ.get("CI", "").lower() != "true" or reason.startswith(NOT_REAL_TIME)
+
+
 #: the systemd tests' directory: the inner run loads no conftest above it (the guest has only
 #: the product's runtime, not the test dependencies of the checkout)
 SYSTEMD_TESTS = Path("tests") / "systemd"
@@ -215,7 +230,7 @@ class VcanVmItem(pytest.Item):
         if result.outcome is junit.Outcome.XFAILED:
             pytest.xfail(f"(in the VM) {result.message}")
         if result.outcome is junit.Outcome.SKIPPED:
-            if os.environ.get("CI", "").lower() == "true":
+            if not skip_allowed(result.message, os.environ):
                 raise HarnessFailure(
                     f"skipped inside the VM, and CI=true forbids skipping vcan tests: "
                     f"{result.message}\n{result.details}"
