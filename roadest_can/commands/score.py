@@ -28,6 +28,7 @@ import json
 import logging
 import math
 import signal
+import socket
 import threading
 import time
 from collections import Counter
@@ -40,7 +41,6 @@ from roadest_can.argtypes import duration_s
 from roadest_can.canlog import iter_log
 from roadest_can.errors import BusError, ConfigError, FrameError, InputFileError
 from roadest_can.frame import Frame
-from roadest_can.gateway.receive_queue import enlarge_receive_queue
 from roadest_can.outfile import AtomicFile, check_outputs
 from roadest_can.protocol.codec import STATUS_COUNT_MODULUS, decode_frame
 from roadest_can.protocol.dbc import frame_id
@@ -277,6 +277,27 @@ def _missing(collector: ScoreCollector) -> str:
     return ""
 
 
+#: bytes of socket receive queue asked for on SocketCAN (the kernel's default holds a few hundred
+#: frames: a scorer starved of CPU for a second would lose RoadEstimates it could have read)
+RECEIVE_QUEUE_BYTES = 4 << 20
+
+
+def _enlarge_receive_queue(bus: can.BusABC) -> None:
+    """A larger receive queue on a SocketCAN bus (SO_RCVBUFFORCE as root, else SO_RCVBUF, which
+    the kernel caps at net.core.rmem_max); other interfaces have their own queues."""
+    sock = getattr(bus, "socket", None)
+    if not isinstance(sock, socket.socket):
+        return
+    for option in (getattr(socket, "SO_RCVBUFFORCE", None), socket.SO_RCVBUF):
+        if option is None:
+            continue
+        try:
+            sock.setsockopt(socket.SOL_SOCKET, option, RECEIVE_QUEUE_BYTES)
+            return
+        except OSError:
+            continue
+
+
 def listen(
     collector: ScoreCollector, bus_spec: str, duration_s: float | None, idle_s: float | None
 ) -> None:
@@ -289,7 +310,7 @@ def listen(
         bus = can.Bus(interface=interface, channel=channel, can_filters=filters)
     except (can.CanError, OSError, ValueError) as exc:
         raise BusError(f"cannot open {bus_spec}: {exc}") from None
-    enlarge_receive_queue(bus)
+    _enlarge_receive_queue(bus)
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     signal.signal(signal.SIGINT, lambda *_: stop.set())

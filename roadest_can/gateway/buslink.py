@@ -33,7 +33,6 @@ from typing import Any, Protocol
 import can
 
 from roadest_can.gateway.config import BusConfig, ReceiveMode
-from roadest_can.gateway.receive_queue import enlarge_receive_queue
 from roadest_can.protocol.ratelimit import RateLimitedLog
 
 log = logging.getLogger(__name__)
@@ -216,9 +215,7 @@ class BusLink:
             not self._read_in_loop or self.config.interface in KERNEL_FILTERED_INTERFACES
         ):
             kwargs["can_filters"] = self.can_filters
-        bus = can.Bus(**kwargs)
-        enlarge_receive_queue(bus)
-        return bus
+        return can.Bus(**kwargs)
 
     def _close(self) -> None:
         bus, self._bus = self._bus, None

@@ -9,11 +9,12 @@ import time
 import can
 import pytest
 
-from roadest_can.gateway.receive_queue import RECEIVE_QUEUE_BYTES
-
 CHANNEL = "vcan0"
 #: an id no test uses for payload: marks "recorder is listening" and "end of traffic"
 SENTINEL_ID = 0x7FF
+#: bytes of receive queue candump asks for (``-r``; SO_RCVBUFFORCE as root): the default few
+#: hundred frames overflow while the test process that reads candump's pipe is descheduled
+RECORDER_QUEUE_BYTES = 16 << 20
 TIMEOUT_S = 10.0  # generous: the emulated VM is slow, and nothing here is timed
 
 
@@ -48,7 +49,7 @@ class Candump:
     def __init__(self, channel: str, tx: can.BusABC) -> None:
         self.tx = tx
         self.proc = subprocess.Popen(
-            ["candump", "-L", "-r", str(RECEIVE_QUEUE_BYTES), channel],
+            ["candump", "-L", "-r", str(RECORDER_QUEUE_BYTES), channel],
             stdout=subprocess.PIPE, text=True, bufsize=1,
         )  # fmt: skip
         self.lines: list[str] = []
