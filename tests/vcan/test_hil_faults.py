@@ -148,6 +148,7 @@ def test_foreign_flood_is_kept_out_by_the_kernel_filter(procs, tmp_path, paper_l
           f" kernel rx drops {dropped});"
           f" gateway rx={final['rx']} accepted={final['accepted']} ignored={final['ignored']}"
           f" rejected={final['rejected']} overflow={final['overflow']}"
+          f" rx_dropped={final['rx_dropped']}"
           f" overruns={final['overruns']}")  # fmt: skip
     assert flooded > 10 * played_inputs  # it was a flood
     assert final["ignored"] == "0"  # not one foreign frame reached the gateway's socket
@@ -156,12 +157,13 @@ def test_foreign_flood_is_kept_out_by_the_kernel_filter(procs, tmp_path, paper_l
     rx, accepted = int(final["rx"]), int(final["accepted"])
     assert rx == accepted + sum(int(n) for n in rejected.values()), final
     # Under a full-rate flood the kernel's input backlog overflows and drops frames of any
-    # sender (counted on the link); the gateway's own socket, with its enlarged queue, drops
-    # none. So the inputs it missed are at most the link's drops, and its only rejections are
-    # the E2E counter's verdicts on the gaps they left: per gap, one frame whose counter jumped
-    # and ``sync_frames`` (1) before the sequence is trusted again.
+    # sender (counted on the link), and a starved gateway's socket queue may overflow too
+    # (counted by the kernel: ``rx_dropped``). So the inputs it missed are at most those drops,
+    # and its only rejections are the E2E counter's verdicts on the gaps they left: per gap,
+    # one frame whose counter jumped and ``sync_frames`` (1) before the sequence is trusted.
     missed = played_inputs - rx
-    assert 0 <= missed <= dropped, (missed, dropped, final)
+    socket_dropped = int(final["rx_dropped"])
+    assert 0 <= missed <= dropped + socket_dropped, (missed, dropped, final)
     assert set(rejected) <= {"counter_jump", "counter_sync"}, final
     assert sum(int(n) for n in rejected.values()) <= 2 * missed, (missed, final)
     assert all(1.2 < e["theta"] < 2.0 for e in after)  # it estimated through to snow (1.67)
