@@ -88,7 +88,8 @@ def test_ecu_gateway_and_scorer_processes_meet_the_ise_bound(procs, tmp_path):
     rejected = re.search(r"rejected=(\S+)", stopped).group(1)
     reasons = {} if rejected == "none" else dict(r.split("=") for r in rejected.split(","))
     skipped = int(re.search(r"'late_skipped': (\d+)", ecu.text()).group(1))
-    assert set(reasons) <= {"counter_jump", "counter_sync"}, stopped
+    # (a run of skipped frames as long as the counter's modulus, 16, reads as a repeated counter)
+    assert set(reasons) <= {"counter_jump", "counter_sync", "counter_repeated"}, stopped
     assert not reasons or skipped > 0, (stopped, ecu.text())
     assert result["truth_span_s"] >= 11.5  # the whole 12 s run was seen
     # The ISE says how closely the gateway followed the plant only if the plant ran in real
