@@ -12,6 +12,9 @@ import pytest
 CHANNEL = "vcan0"
 #: an id no test uses for payload: marks "recorder is listening" and "end of traffic"
 SENTINEL_ID = 0x7FF
+#: bytes of receive queue candump asks for (``-r``; SO_RCVBUFFORCE as root): the default few
+#: hundred frames overflow while the test process that reads candump's pipe is descheduled
+RECORDER_QUEUE_BYTES = 16 << 20
 TIMEOUT_S = 10.0  # generous: the emulated VM is slow, and nothing here is timed
 
 
@@ -46,9 +49,12 @@ class Candump:
     def __init__(self, channel: str, tx: can.BusABC) -> None:
         self.tx = tx
         self.proc = subprocess.Popen(
-            ["candump", "-L", channel], stdout=subprocess.PIPE, text=True, bufsize=1
-        )
+            ["candump", "-L", "-r", str(RECORDER_QUEUE_BYTES), channel],
+            stdout=subprocess.PIPE, text=True, bufsize=1,
+        )  # fmt: skip
         self.lines: list[str] = []
+        #: frames candump's socket dropped (its ``DROPCOUNT`` lines: SO_RXQ_OVFL), not recorded
+        self.dropped = 0
         self._listening = threading.Event()
         self._ended = threading.Event()
         self._reader = threading.Thread(target=self._read, daemon=True)
@@ -57,6 +63,9 @@ class Candump:
     def _read(self) -> None:
         assert self.proc.stdout is not None
         for line in self.proc.stdout:
+            if line.startswith("DROPCOUNT:"):  # "DROPCOUNT: dropped N CAN frame(s) on ..."
+                self.dropped += int(line.split()[2])
+                continue
             self.lines.append(line.rstrip("\n"))
             if line.rstrip().endswith(self.START):
                 self._listening.set()
