@@ -28,7 +28,6 @@ import json
 import logging
 import math
 import signal
-import socket
 import threading
 import time
 from collections import Counter
@@ -44,6 +43,7 @@ from roadest_can.frame import Frame
 from roadest_can.outfile import AtomicFile, check_outputs
 from roadest_can.protocol.codec import STATUS_COUNT_MODULUS, decode_frame
 from roadest_can.protocol.dbc import frame_id
+from roadest_can.protocol.socket_queue import enlarge_receive_queue
 from roadest_can.protocol.status import Status
 from roadest_can.scoring import CarEstimate, CarScore, CarScorer, CarTruth, Score, ThetaScorer
 from roadest_can.vehicle.road_class import classify_mu
@@ -277,25 +277,9 @@ def _missing(collector: ScoreCollector) -> str:
     return ""
 
 
-#: bytes of socket receive queue asked for on SocketCAN (the kernel's default holds a few hundred
-#: frames: a scorer starved of CPU for a second would lose RoadEstimates it could have read)
-RECEIVE_QUEUE_BYTES = 4 << 20
-
-
-def _enlarge_receive_queue(bus: can.BusABC) -> None:
-    """A larger receive queue on a SocketCAN bus (SO_RCVBUFFORCE as root, else SO_RCVBUF, which
-    the kernel caps at net.core.rmem_max); other interfaces have their own queues."""
-    sock = getattr(bus, "socket", None)
-    if not isinstance(sock, socket.socket):
-        return
-    for option in (getattr(socket, "SO_RCVBUFFORCE", None), socket.SO_RCVBUF):
-        if option is None:
-            continue
-        try:
-            sock.setsockopt(socket.SOL_SOCKET, option, RECEIVE_QUEUE_BYTES)
-            return
-        except OSError:
-            continue
+#: frames of socket receive queue asked for on SocketCAN (the kernel's default holds a few
+#: hundred: a scorer starved of CPU for a second would lose RoadEstimates it could have read)
+RECEIVE_QUEUE_FRAMES = 4096
 
 
 def listen(
@@ -310,7 +294,7 @@ def listen(
         bus = can.Bus(interface=interface, channel=channel, can_filters=filters)
     except (can.CanError, OSError, ValueError) as exc:
         raise BusError(f"cannot open {bus_spec}: {exc}") from None
-    _enlarge_receive_queue(bus)
+    enlarge_receive_queue(bus, RECEIVE_QUEUE_FRAMES)
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     signal.signal(signal.SIGINT, lambda *_: stop.set())

@@ -34,6 +34,11 @@ import can
 
 from roadest_can.gateway.config import BusConfig, ReceiveMode
 from roadest_can.protocol.ratelimit import RateLimitedLog
+from roadest_can.protocol.socket_queue import (
+    BYTES_PER_FRAME,
+    enlarge_receive_queue,
+    kernel_drops,
+)
 
 log = logging.getLogger(__name__)
 
@@ -78,6 +83,8 @@ class SystemClock:
 class BusCounters:
     received: int = 0
     overflow: int = 0  #: frames dropped because the receive queue was full (``thread`` mode)
+    #: frames the kernel dropped on the sockets closed so far (queue full; SocketCAN only)
+    kernel_dropped_closed: int = 0
     sent: int = 0
     send_errors: int = 0
     receive_errors: int = 0
@@ -114,6 +121,8 @@ class BusLink:
         #: the link's thread (it opens the bus, and in ``thread`` mode reads it), once started
         self.thread: threading.Thread | None = None
         self._warn = RateLimitedLog(log, 5.0)
+        #: bytes of kernel receive queue of the open socket (SocketCAN), as the kernel set it
+        self.receive_queue_bytes: int | None = None
 
     # -- lifecycle -------------------------------------------------------------------------------
     def start(self) -> None:
@@ -137,6 +146,14 @@ class BusLink:
         """The bus is open and its last receive and send worked (``loop`` mode: and one of
         them has, since it was opened)."""
         return self._healthy and self._bus is not None
+
+    def kernel_dropped(self) -> int | None:
+        """Frames the kernel dropped before they were read (its socket queue was full), over
+        every socket this link opened; None where the interface has no such count."""
+        now = kernel_drops(self._bus)
+        if now is None and not self.counters.kernel_dropped_closed:
+            return None
+        return self.counters.kernel_dropped_closed + (now or 0)
 
     # -- data ------------------------------------------------------------------------------------
     def drain(self) -> list[can.Message]:
@@ -215,12 +232,17 @@ class BusLink:
             not self._read_in_loop or self.config.interface in KERNEL_FILTERED_INTERFACES
         ):
             kwargs["can_filters"] = self.can_filters
-        return can.Bus(**kwargs)
+        bus = can.Bus(**kwargs)
+        # frames wait in the kernel between ticks: a queue of ``receive_queue`` frames, not the
+        # default few hundred that a loop descheduled for a second overflows
+        self.receive_queue_bytes = enlarge_receive_queue(bus, self.config.receive_queue)
+        return bus
 
     def _close(self) -> None:
         bus, self._bus = self._bus, None
         self._healthy = False
         if bus is not None:
+            self.counters.kernel_dropped_closed += kernel_drops(bus) or 0
             try:
                 bus.shutdown()
             except (can.CanError, OSError) as exc:  # already gone
@@ -263,7 +285,21 @@ class BusLink:
         # frame comes in or a send goes out, so the status does not flap up at each retry
         self._healthy = not self._read_in_loop
         self._opened.set()
-        log.info("CAN bus %s:%s open", self.config.interface, self.config.channel)
+        queue = self.receive_queue_bytes
+        log.info(
+            "CAN bus %s:%s open%s",
+            self.config.interface,
+            self.config.channel,
+            "" if queue is None else f", kernel receive queue {queue} bytes",
+        )
+        if queue is not None and queue < self.config.receive_queue * BYTES_PER_FRAME:
+            log.warning(
+                "the kernel gave a receive queue of %d bytes, not the %d frames of "
+                "bus.receive_queue (not root: raise net.core.rmem_max); a stalled loop loses "
+                "frames there (counted as rx_dropped)",
+                queue,
+                self.config.receive_queue,
+            )
         return True
 
     def _run(self) -> None:

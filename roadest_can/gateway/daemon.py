@@ -267,10 +267,12 @@ class GatewayDaemon:
         ]
         if link is not None:
             c = link.counters
+            dropped = link.kernel_dropped()  # by the kernel, its socket queue full
             parts += [
                 f"bus={'up' if link.healthy else 'DOWN'}",
                 f"rx={c.received}",
                 f"overflow={c.overflow}",
+                f"rx_dropped={'-' if dropped is None else dropped}",
                 f"tx={c.sent}",
                 f"tx_errors={c.send_errors}",
                 f"reopens={max(c.opens - 1, 0)}",
