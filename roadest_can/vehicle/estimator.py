@@ -35,7 +35,7 @@ import numpy as np
 
 from roadest_can.errors import ConfigError, InvalidInputError
 from roadest_can.typed_config import build
-from roadest_can.vehicle.profile import GRAVITY_M_S2, VehicleProfile, Wheel
+from roadest_can.vehicle.profile import GRAVITY_M_S2, TyreParams, VehicleProfile, Wheel
 from roadest_can.vehicle.road_class import RoadClass, classify_theta
 
 _T = TypeVar("_T")
@@ -200,7 +200,15 @@ class _ThetaGrid:
     a slip offset ``delta`` of the measured axle against the reference (radius calibration
     residual) and a scale ``fscale`` of the tyre's slip stiffness (the slope, not the peak).
     Marginalising over them is what keeps theta honest: a slip that a 0.3 % radius error
-    explains is no evidence about the road."""
+    explains is no evidence about the road.
+
+    The arithmetic is laid out for speed (a grid update is most of a car log's replay): what
+    depends only on the nuisances (the slip speed, its square root and exponential, the
+    bristle term) is computed once on the nuisance plane (``n_d * n_f`` cells) and broadcast
+    over theta's rows, the per-cell passes write into buffers kept from update to update, and
+    the road classes are the theta rows' contiguous runs (theta ascends, its class descends).
+    Each cell's value is the same expression, evaluated in the same order, as on the full grid.
+    """
 
     def __init__(
         self, theta_range: tuple[float, float], mu_s: float, cfg: VehicleEkfConfig
@@ -214,6 +222,10 @@ class _ThetaGrid:
         self.theta = np.repeat(theta, n_d * n_f)
         self.delta = np.tile(np.repeat(delta, n_f), n_t)
         self.fscale = np.tile(fscale, n_t * n_d)
+        #: one theta row's nuisance plane (delta slower than fscale, as in the flat grid)
+        self.delta_plane = np.repeat(delta, n_f)
+        self.fscale_plane = np.tile(fscale, n_d)
+        self._theta_column = theta.reshape(n_t, 1)
         prior_d = np.exp(-0.5 * (delta / cfg.slip_offset_std) ** 2)
         prior_f = np.exp(-0.5 * (np.log(fscale) / math.log(cfg.stiffness_prior_ratio)) ** 2)
         prior_f /= prior_f.sum()
@@ -227,26 +239,78 @@ class _ThetaGrid:
         prior_t /= prior_t.sum()
         prior = np.outer(prior_t, np.outer(prior_d / prior_d.sum(), prior_f))
         self.prior = prior.ravel()
+        #: the prior's marginals of theta (n_t) and of the nuisances (n_d * n_f)
+        self.prior_theta = self.prior.reshape(n_t, -1).sum(axis=1)
+        self.prior_nuisance = self.prior.reshape(n_t, -1).sum(axis=0)
+        #: each road class's theta rows (RoadClass order; an empty slice for a class that the
+        #: profile's theta range does not reach)
+        self.class_rows = tuple((c, _rows_of(self.classes, c.value)) for c in RoadClass)
         self.weights = self.prior.copy()
         self.nis: list[float] = []
+        rows = (n_t, n_d * n_f)
+        self._denom = np.empty(rows)
+        self._mu_pred = np.empty(rows)
+        self._r = np.empty(rows)
+        self._loglik = np.empty(rows)
+        self._work = np.empty(rows)
+
+    def rows(self, road_class: RoadClass) -> slice:
+        """The theta rows of ``road_class``."""
+        return self.class_rows[_CLASS_INDEX[road_class]][1]
+
+    def likelihood(
+        self, v_r_meas: float, v_w: float, mu_meas: float, var_vr: float, tyre: TyreParams,
+        mu_noise_var: float,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+        """``(loglik, mu_pred, r)`` of the averaged frame on every cell, each ``(n_t, n_d *
+        n_f)``: the LuGre steady state ``mu_pred`` of eq. (6) at the slip speed ``v_r_meas``
+        less the cell's slip offset, its variance ``r`` (force noise plus the slip noise
+        ``var_vr`` through the slope) and ``-(mu_meas - mu_pred)^2 / (2 r)``. The arrays are
+        buffers that the next call overwrites."""
+        speed = abs(v_w)
+        # the slip offset delta is part of the measured slip: true v_r = v_r,meas - delta |v_w|
+        v_r = v_r_meas - self.delta_plane * speed
+        a = np.sqrt(v_r * v_r + tyre.abs_eps_m_s**2)
+        g = tyre.mu_c + (tyre.mu_s - tyre.mu_c) * np.exp(-np.sqrt(a / tyre.v_s))
+        # the stiffness nuisance f scales the slope sigma0 L / kappa at zero slip, not the peak
+        bristle = tyre.kappa * speed / (tyre.L * self.fscale_plane)
+        # denom = theta sigma0 a / g + bristle (theta's rows times the nuisance plane)
+        denom = np.multiply(self._theta_column, tyre.sigma0 * a / g, out=self._denom)
+        denom += bristle
+        mu_pred = np.divide(tyre.sigma0 * v_r, denom, out=self._mu_pred)
+        mu_pred += tyre.sigma2 * v_r
+        # d mu / d v_r at fixed v_w: sigma0 bristle / denom^2
+        dmu = np.multiply(denom, denom, out=self._r)
+        np.divide(tyre.sigma0 * bristle, dmu, out=dmu)
+        r = np.square(dmu, out=dmu)
+        r *= var_vr
+        r += mu_noise_var
+        loglik = np.subtract(mu_meas, mu_pred, out=self._loglik)
+        np.square(loglik, out=loglik)
+        loglik *= -0.5
+        loglik /= r
+        return loglik, mu_pred, r
 
     def mixed(self, mix_theta: float, mix_nuisance: float) -> np.ndarray:
         """The weights after theta's and the nuisances' random walks: each part is mixed with
-        its own prior, the other part's marginal kept."""
+        its own prior, the other part's marginal kept (a new array)."""
         n_t = self.shape[0]
         w = self.weights.reshape(n_t, -1)
-        prior = self.prior.reshape(n_t, -1)
-        prior_t = prior.sum(axis=1)
-        prior_n = prior.sum(axis=0)
-        w = (1.0 - mix_theta) * w + mix_theta * np.outer(prior_t, w.sum(axis=0))
-        w = (1.0 - mix_nuisance) * w + mix_nuisance * np.outer(w.sum(axis=1), prior_n)
-        return w.ravel()
+        work = self._work
+        w_t = np.outer(self.prior_theta, w.sum(axis=0))
+        w_t *= mix_theta
+        w_t += np.multiply(w, 1.0 - mix_theta, out=work)
+        w_n = np.outer(w_t.sum(axis=1), self.prior_nuisance)
+        w_n *= mix_nuisance
+        w_n += np.multiply(w_t, 1.0 - mix_nuisance, out=work)
+        return w_n.ravel()
 
     def change_llr(self, loglik: np.ndarray) -> float:
         """log p(frame | the road changed just now) - log p(frame | it did not): the
         predictive of theta's prior (every class alike) with the nuisances' posterior, against
         the posterior's predictive."""
-        lik = np.exp(loglik - float(loglik.max()))
+        lik = np.subtract(loglik, float(loglik.max()), out=self._work).ravel()
+        np.exp(lik, out=lik)
         p_change = float(np.dot(self.fresh(), lik))
         p_same = float(np.dot(self.weights, lik))
         return math.log(max(p_change, 1e-300)) - math.log(max(p_same, 1e-300))
@@ -255,13 +319,29 @@ class _ThetaGrid:
         """The weights of a road that just changed: theta's prior times the nuisances'
         present marginal."""
         n_t = self.shape[0]
-        prior_t = self.prior.reshape(n_t, -1).sum(axis=1)
         return cast(
-            np.ndarray, np.outer(prior_t, self.weights.reshape(n_t, -1).sum(axis=0)).ravel()
+            np.ndarray,
+            np.outer(self.prior_theta, self.weights.reshape(n_t, -1).sum(axis=0)).ravel(),
         )
 
     def theta_marginal(self) -> np.ndarray:
         return cast(np.ndarray, self.weights.reshape(self.shape[0], -1).sum(axis=1))
+
+
+#: position of each road class in :attr:`_ThetaGrid.class_rows`
+_CLASS_INDEX = {c: k for k, c in enumerate(RoadClass)}
+
+
+def _rows_of(classes: np.ndarray, code: int) -> slice:
+    """The rows whose class is ``code`` as a slice: theta ascends and mu_max = mu_s / theta
+    descends, so each class is one run of rows."""
+    rows = np.flatnonzero(classes == code)
+    if rows.size == 0:
+        return slice(0, 0)
+    first, last = int(rows[0]), int(rows[-1])
+    if last - first + 1 != rows.size:
+        raise ValueError(f"road class {code} is not one run of the theta grid")
+    return slice(first, last + 1)
 
 
 class VehicleEstimator:
@@ -381,7 +461,7 @@ class VehicleEstimator:
         when the data cannot tell the classes apart."""
         g = self._grid
         best = g.weights.reshape(g.shape[0], -1).max(axis=1)
-        per_class = {c: float(best[g.classes == c.value].max(initial=0.0)) for c in RoadClass}
+        per_class = {c: float(best[rows].max(initial=0.0)) for c, rows in g.class_rows}
         total = sum(per_class.values()) or 1.0
         return {c: v / total for c, v in per_class.items()}
 
@@ -393,8 +473,8 @@ class VehicleEstimator:
 
     def _theta_of_class(self) -> float:
         g = self._grid
-        marginal = g.theta_marginal()
-        members = g.classes == self.road_class.value
+        marginal = self._theta_marginal()
+        members = g.rows(self.road_class)
         mass = float(marginal[members].sum())
         if mass <= 0.0:
             return self.theta
@@ -427,8 +507,14 @@ class VehicleEstimator:
             return False  # the latest updates say the road may have changed under the class
         return self.excited_class is None or self.road_class is self.excited_class
 
+    def _theta_marginal(self) -> np.ndarray:
+        return self._memo("theta_marginal", self._grid.theta_marginal)
+
     @property
     def model_fits(self) -> bool:
+        return self._memo("model_fits", self._model_fits)
+
+    def _model_fits(self) -> bool:
         nis = self._grid.nis
         if len(nis) < self.config.nis_window // 4:
             return True
@@ -436,6 +522,9 @@ class VehicleEstimator:
 
     @property
     def nis_mean(self) -> float:
+        return self._memo("nis_mean", self._nis_mean)
+
+    def _nis_mean(self) -> float:
         nis = self._grid.nis
         return sum(nis) / len(nis) if nis else 0.0
 
@@ -445,9 +534,8 @@ class VehicleEstimator:
 
     def _at_limit(self) -> bool:
         """Theta rests on a limit of the profile's range: the data want it beyond."""
-        g = self._grid
-        w = g.theta_marginal()
-        prior = g.prior.reshape(g.shape[0], -1).sum(axis=1)
+        w = self._theta_marginal()
+        prior = self._grid.prior_theta
         limit = self.config.edge_mass_max
         for end in (slice(0, 2), slice(-2, None)):
             mass = float(w[end].sum())
@@ -468,9 +556,7 @@ class VehicleEstimator:
         road with a soft tyre looks like ice with a stiff one at moderate slip)."""
         g = self._grid
         n_t, n_d, n_f = g.shape
-        weights = g.weights.reshape(g.shape)
-        members = np.flatnonzero(g.classes == self.road_class.value)
-        block = weights[members]
+        block = g.weights.reshape(g.shape)[g.rows(self.road_class)]
         _, d, f = np.unravel_index(int(np.argmax(block)), block.shape)
         return d in (0, n_d - 1) or f in (0, n_f - 1)
 
@@ -795,7 +881,6 @@ class VehicleEstimator:
         # (the zero crossing of mu(slip)), without which a saturated slippery curve shifted by
         # the offset explains a braking as well as a dry road does
         mu_meas = sum(self.wheels[w].mu for w in axle) / len(axle)
-        tyre = self.profile.tyre
         v = self.v_m_s
         v_w_now = sum(self.radius_ratio[w] * wheels[w] for w in axle) / len(axle)
         # The wheel-speed noise is white from frame to frame while the true slip and force are
@@ -837,27 +922,17 @@ class VehicleEstimator:
         v_w = v_w_now
         v_r_meas = sm[0] * abs(v_w)
         mu_meas = sm[1]
-        # the slip offset delta is part of the measured slip: true v_r = v_r,meas - delta |v_w|
-        v_r = v_r_meas - grid.delta * abs(v_w)
-        a = np.sqrt(v_r * v_r + tyre.abs_eps_m_s**2)
-        g = tyre.mu_c + (tyre.mu_s - tyre.mu_c) * np.exp(-np.sqrt(a / tyre.v_s))
-        # the stiffness nuisance f scales the slope sigma0 L / kappa at zero slip, not the peak
-        bristle = tyre.kappa * abs(v_w) / (tyre.L * grid.fscale)
-        denom = grid.theta * (tyre.sigma0 * a / g) + bristle
-        mu_pred = tyre.sigma0 * v_r / denom + tyre.sigma2 * v_r
-        dmu = tyre.sigma0 * bristle / (denom * denom)  # d mu / d v_r at fixed v_w
         # Only the white part of the slip noise enters R: the speed estimate's own error is
         # slow (seconds), a bias of v_r like the radius residual, and is the slip-offset
         # nuisance's to explain; counted per frame its variance (larger for the steep curve of
         # a dry road) would tilt every frame towards the flat curves of a slippery one
         var_vr = cfg.wheel_noise_var / len(axle) * alpha / (2.0 - alpha)
-        r = cfg.mu_noise_std**2 + dmu * dmu * var_vr
-        resid = mu_meas - mu_pred
-        r = cfg.mu_noise_std**2 + dmu**2 * var_vr
         # No -log(r)/2 term: r differs across the grid only through the slip noise, and that
         # normaliser is the errors-in-variables tilt again (a steep curve's wider predictive
         # costs it a little in every frame); with the slip averaged it is not information
-        loglik = -0.5 * resid * resid / r
+        loglik, mu_pred, r = grid.likelihood(
+            v_r_meas, v_w, mu_meas, var_vr, self.profile.tyre, cfg.mu_noise_std**2
+        )
         w = grid.weights
         if self._surface_changed(loglik, dt):
             # a change point: theta starts over from its prior (the nuisances are the car's and
@@ -866,18 +941,19 @@ class VehicleEstimator:
             self.last_excited_s = None
             self.excited_class = None
         # windowed NIS of the posterior predictive: does the model fit the data at all?
-        mean = float(np.dot(w, mu_pred))
-        spread = float(np.dot(w, (mu_pred - mean) ** 2))
-        grid.nis.append((mu_meas - mean) ** 2 / (float(np.dot(w, r)) + spread))
+        mu_flat = mu_pred.ravel()
+        mean = float(np.dot(w, mu_flat))
+        deviation = np.subtract(mu_flat, mean, out=grid._work.ravel())
+        spread = float(np.dot(w, np.square(deviation, out=deviation)))
+        grid.nis.append((mu_meas - mean) ** 2 / (float(np.dot(w, r.ravel())) + spread))
         if len(grid.nis) > cfg.nis_window:
             del grid.nis[0]
         for wheel in axle:
             self.wheels[wheel].used = True
         # excitation: this frame alone tells some road classes apart, i.e. the best fit within
         # one class is worse than within another by ``excitation_nats`` (nuisances included)
-        per_cell = loglik.reshape(grid.shape[0], -1).max(axis=1)
-        per_class = [float(per_cell[grid.classes == c.value].max(initial=-np.inf))
-                     for c in RoadClass]  # fmt: skip
+        per_cell = loglik.max(axis=1)
+        per_class = [float(per_cell[rows].max(initial=-np.inf)) for _, rows in grid.class_rows]
         finite = [x for x in per_class if x > -np.inf]
         if finite and max(finite) - min(finite) > cfg.excitation_nats:
             self.last_excited_s = self.t_s
@@ -886,15 +962,20 @@ class VehicleEstimator:
         # a frame's likelihood counts with weight dt / correlation_s (tempering); else a tiny
         # model error repeated at 80 Hz would become certainty
         weight = alpha
-        post = np.log(np.maximum(w, 1e-300)) + weight * loglik
+        # post = log(max(w, 1e-300)) + weight * loglik, on theta's rows (in the work buffer)
+        post = np.maximum(w, 1e-300, out=grid._work.ravel()).reshape(loglik.shape)
+        np.log(post, out=post)
+        loglik *= weight
+        post += loglik
         # Model-free bound: the tyres have just transmitted |F| / (m g) on average, so the road
         # gives at least that (less the accelerometer noise): no lower mu_max is possible
         used = abs(self.force_n) / (self.profile.mass_kg * GRAVITY_M_S2) - cfg.mu_proof_margin
         if used > 0:
-            post = np.where(self.profile.tyre.mu_s / grid.theta < used, post - 20.0, post)
+            post[self.profile.tyre.mu_s / grid.theta_axis < used] -= 20.0
         post -= post.max()
-        new = np.exp(post)
-        grid.weights = new / new.sum()
+        new = np.exp(post).ravel()
+        new /= new.sum()
+        grid.weights = new
         self._memo_values = {}
         if self.last_excited_s == self.t_s:
             self.excited_class = self.road_class
