@@ -40,6 +40,9 @@ from roadest_can.vehicle.road_class import RoadClass, classify_theta
 
 _T = TypeVar("_T")
 
+#: the wheels in Wheel's order (iterating a tuple, not the Enum class, in the per-frame path)
+_WHEELS: tuple[Wheel, ...] = tuple(Wheel)
+
 WHEEL_KIND = {
     Wheel.FL: "wheel_fl",
     Wheel.FR: "wheel_fr",
@@ -245,6 +248,8 @@ class _ThetaGrid:
         #: each road class's theta rows (RoadClass order; an empty slice for a class that the
         #: profile's theta range does not reach)
         self.class_rows = tuple((c, _rows_of(self.classes, c.value)) for c in RoadClass)
+        self.theta_list: list[float] = theta.tolist()
+        self.prior_theta_list: list[float] = self.prior_theta.tolist()
         self.weights = self.prior.copy()
         self.nis: list[float] = []
         rows = (n_t, n_d * n_f)
@@ -253,6 +258,9 @@ class _ThetaGrid:
         self._r = np.empty(rows)
         self._loglik = np.empty(rows)
         self._work = np.empty(rows)
+        self._mix_left = np.empty((n_t, 2))
+        self._mix_left[:, 0] = self.prior_theta
+        self._mix_right = np.empty((2, n_d * n_f))
 
     def rows(self, road_class: RoadClass) -> slice:
         """The theta rows of ``road_class``."""
@@ -291,28 +299,62 @@ class _ThetaGrid:
         loglik /= r
         return loglik, mu_pred, r
 
+    def posterior(
+        self,
+        w: np.ndarray,
+        loglik: np.ndarray,
+        weight: float,
+        ruled_out: np.ndarray | None,
+    ) -> np.ndarray:
+        """The normalised ``w * exp(weight * loglik)`` (a new array; ``loglik`` is consumed),
+        its rows ``ruled_out`` (theta rows, boolean, or None) times ``exp(-20)``. Computed as
+        ``w * exp(weight * (loglik - max))``; where that underflows (every cell that the
+        weights keep has a likelihood 700 nats below the best), in logarithms."""
+        tempered = np.subtract(loglik, float(loglik.max()), out=loglik)
+        tempered *= weight
+        if ruled_out is not None:
+            tempered[ruled_out] -= 20.0
+        new = np.exp(tempered)
+        new *= w.reshape(new.shape)
+        total = float(new.sum())
+        if not total > 1e-250:
+            post = np.log(np.maximum(w, 1e-300)).reshape(new.shape)
+            post += tempered
+            post -= post.max()
+            new = np.exp(post)
+            total = float(new.sum())
+        new /= total
+        return cast(np.ndarray, new.ravel())
+
     def mixed(self, mix_theta: float, mix_nuisance: float) -> np.ndarray:
         """The weights after theta's and the nuisances' random walks: each part is mixed with
         its own prior, the other part's marginal kept (a new array)."""
+        # w_t = (1 - m_t) w + m_t prior_t (x) colsum(w); then
+        # (1 - m_n) w_t + m_n rowsum(w_t) (x) prior_n, with rowsum(w_t) from the marginals:
+        # one rank-2 product and one scaled copy of w
         n_t = self.shape[0]
         w = self.weights.reshape(n_t, -1)
-        work = self._work
-        w_t = np.outer(self.prior_theta, w.sum(axis=0))
-        w_t *= mix_theta
-        w_t += np.multiply(w, 1.0 - mix_theta, out=work)
-        w_n = np.outer(w_t.sum(axis=1), self.prior_nuisance)
-        w_n *= mix_nuisance
-        w_n += np.multiply(w_t, 1.0 - mix_nuisance, out=work)
-        return w_n.ravel()
+        keep_t, keep_n = 1.0 - mix_theta, 1.0 - mix_nuisance
+        left, right = self._mix_left, self._mix_right  # [prior_t, rows_t], [cols, prior_n]
+        rows_t = np.multiply(w.sum(axis=1), keep_t, out=left[:, 1])
+        rows_t += self.prior_theta * (mix_theta * float(w.sum()))
+        np.multiply(w.sum(axis=0), mix_theta * keep_n, out=right[0])
+        np.multiply(self.prior_nuisance, mix_nuisance, out=right[1])
+        mixed = np.matmul(left, right)
+        mixed += np.multiply(w, keep_t * keep_n, out=self._work)
+        return cast(np.ndarray, mixed.ravel())
 
     def change_llr(self, loglik: np.ndarray) -> float:
         """log p(frame | the road changed just now) - log p(frame | it did not): the
         predictive of theta's prior (every class alike) with the nuisances' posterior, against
         the posterior's predictive."""
-        lik = np.subtract(loglik, float(loglik.max()), out=self._work).ravel()
+        lik = np.subtract(loglik, float(loglik.max()), out=self._work)
         np.exp(lik, out=lik)
-        p_change = float(np.dot(self.fresh(), lik))
-        p_same = float(np.dot(self.weights, lik))
+        # fresh() . lik = prior_t . (lik @ colsum(w)), without the outer product
+        n_t = self.shape[0]
+        nuisance = self.weights.reshape(n_t, -1).sum(axis=0)
+        p_change = float(np.dot(self.prior_theta, np.matmul(lik, nuisance)))
+        p_same = float(np.dot(self.weights, lik.ravel()))
         return math.log(max(p_change, 1e-300)) - math.log(max(p_same, 1e-300))
 
     def fresh(self) -> np.ndarray:
@@ -342,6 +384,68 @@ def _rows_of(classes: np.ndarray, code: int) -> slice:
     if last - first + 1 != rows.size:
         raise ValueError(f"road class {code} is not one run of the theta grid")
     return slice(first, last + 1)
+
+
+class _Posterior:
+    """The read-outs of one posterior, computed together once per grid update (the status of
+    every output tick asks for them) from theta's marginal and each theta row's best cell."""
+
+    def __init__(self, grid: _ThetaGrid, cfg: VehicleEkfConfig) -> None:
+        n_t = grid.shape[0]
+        w = grid.weights.reshape(n_t, -1)
+        marginal: list[float] = w.sum(axis=1).tolist()
+        best: list[float] = w.max(axis=1).tolist()
+        thetas = grid.theta_list
+        mean = 0.0
+        for p, t in zip(marginal, thetas, strict=True):
+            mean += p * t
+        var = 0.0
+        for p, t in zip(marginal, thetas, strict=True):
+            var += p * (t - mean) * (t - mean)
+        #: posterior mean and standard deviation of theta
+        self.theta = mean
+        self.theta_std = math.sqrt(max(var, 0.0))
+        # Probability of each road class from the best cell of the class (the profile over
+        # the nuisances and theta within the class, normalised over the classes). Summing the
+        # cells instead would let the class with the most cells that fit (a flat, slippery
+        # curve fits a small slip for many slip offsets and stiffnesses) win on volume alone
+        # when the data cannot tell the classes apart.
+        per_class = {c: max(best[rows], default=0.0) for c, rows in grid.class_rows}
+        total = sum(per_class.values()) or 1.0
+        self.probabilities = {c: v / total for c, v in per_class.items()}
+        road_class = RoadClass.DRY
+        confidence = -1.0
+        for c, prob in self.probabilities.items():
+            if prob > confidence:  # the first of equals, as max() over the classes
+                road_class, confidence = c, prob
+        self.road_class = road_class
+        self.confidence = confidence
+        # theta's posterior mean within the most probable class
+        rows = grid.rows(road_class)
+        mass = 0.0
+        moment = 0.0
+        for p, t in zip(marginal[rows], thetas[rows], strict=True):
+            mass += p
+            moment += p * t
+        self.theta_of_class = moment / mass if mass > 0.0 else mean
+        # theta rests on a limit of the profile's range: the data want it beyond
+        prior = grid.prior_theta_list
+        limit = cfg.edge_mass_max
+        low, high = marginal[0] + marginal[1], marginal[-2] + marginal[-1]
+        self.at_limit = (low > limit and low > 3.0 * (prior[0] + prior[1])) or (
+            high > limit and high > 3.0 * (prior[-2] + prior[-1])
+        )
+        # The best explanation of the reported class needs the tyre stiffness or the slip
+        # offset at the end of its range: the profile's tyre does not describe this car (or a
+        # force or radius is off by more than the ranges allow), so no road class can be
+        # claimed from it. The best cell, not the class's marginal: after the random walk of
+        # theta the class's cells also carry the nuisances that other classes needed (a dry
+        # road with a soft tyre looks like ice with a stiff one at moderate slip).
+        _, n_d, n_f = grid.shape
+        block = grid.weights.reshape(grid.shape)[rows]
+        cell = int(np.argmax(block)) % (n_d * n_f)
+        d, f = cell // n_f, cell % n_f
+        self.nuisance_at_limit = d in (0, n_d - 1) or f in (0, n_f - 1)
 
 
 class VehicleEstimator:
@@ -407,10 +511,18 @@ class VehicleEstimator:
     def restart_keeping_road(self) -> None:
         """After a long gap: speed and bias start over; theta's posterior and the radius
         ratios are kept (the road and the tyres did not change with the gap)."""
-        weights, ratios, variances = self._grid.weights, self.radius_ratio, self.radius_var
+        weights, ratios, variances = (
+            self._grid.weights,
+            self.radius_ratio,
+            self.radius_var,
+        )
         nis, calibrated_s = list(self._grid.nis), self.calibrated_s
         self.reset()
-        self._grid.weights, self.radius_ratio, self.radius_var = weights, ratios, variances
+        self._grid.weights, self.radius_ratio, self.radius_var = (
+            weights,
+            ratios,
+            variances,
+        )
         # the calibration's age too: restarted at 0 its running mean would take the next
         # sample whole (the shared recording restarts at each of its 0.1-0.7 s gaps)
         self.calibrated_s = calibrated_s
@@ -434,51 +546,28 @@ class VehicleEstimator:
             memo[key] = compute()
         return cast(_T, memo[key])
 
+    def _posterior(self) -> _Posterior:
+        return self._memo("posterior", self._summarise)
+
+    def _summarise(self) -> _Posterior:
+        return _Posterior(self._grid, self.config)
+
     @property
     def theta(self) -> float:
-        return self._memo("theta", self._theta)
-
-    def _theta(self) -> float:
-        return float(np.dot(self._grid.weights, self._grid.theta))
+        return self._posterior().theta
 
     @property
     def theta_std(self) -> float:
-        return self._memo("theta_std", self._theta_std)
-
-    def _theta_std(self) -> float:
-        g = self._grid
-        mean = float(np.dot(g.weights, g.theta))
-        return math.sqrt(max(float(np.dot(g.weights, (g.theta - mean) ** 2)), 0.0))
+        return self._posterior().theta_std
 
     def class_probabilities(self) -> dict[RoadClass, float]:
-        return self._memo("classes", self._class_probabilities)
-
-    def _class_probabilities(self) -> dict[RoadClass, float]:
-        """Probability of each road class from the best cell of the class (the profile over
-        the nuisances and theta within the class, normalised over the classes). Summing the
-        cells instead would let the class with the most cells that fit (a flat, slippery
-        curve fits a small slip for many slip offsets and stiffnesses) win on volume alone
-        when the data cannot tell the classes apart."""
-        g = self._grid
-        best = g.weights.reshape(g.shape[0], -1).max(axis=1)
-        per_class = {c: float(best[rows].max(initial=0.0)) for c, rows in g.class_rows}
-        total = sum(per_class.values()) or 1.0
-        return {c: v / total for c, v in per_class.items()}
+        return self._posterior().probabilities
 
     @property
     def theta_of_class(self) -> float:
         """Posterior mean of theta within the most probable class (what is reported with that
         class, so that mu_s / theta and the class agree)."""
-        return self._memo("theta_of_class", self._theta_of_class)
-
-    def _theta_of_class(self) -> float:
-        g = self._grid
-        marginal = self._theta_marginal()
-        members = g.rows(self.road_class)
-        mass = float(marginal[members].sum())
-        if mass <= 0.0:
-            return self.theta
-        return float(np.dot(marginal[members], g.theta_axis[members]) / mass)
+        return self._posterior().theta_of_class
 
     @property
     def slip_offset(self) -> float:
@@ -487,12 +576,11 @@ class VehicleEstimator:
 
     @property
     def road_class(self) -> RoadClass:
-        probs = self.class_probabilities()
-        return max(probs, key=lambda c: probs[c])
+        return self._posterior().road_class
 
     @property
     def confidence(self) -> float:
-        return max(self.class_probabilities().values())
+        return self._posterior().confidence
 
     def excited(self, t_s: float) -> bool:
         """Excitation within ``excitation_hold_s`` that supports the class reported now: the
@@ -506,9 +594,6 @@ class VehicleEstimator:
         if self._change_cusum > cfg.change_suspect_share * cfg.change_nats:
             return False  # the latest updates say the road may have changed under the class
         return self.excited_class is None or self.road_class is self.excited_class
-
-    def _theta_marginal(self) -> np.ndarray:
-        return self._memo("theta_marginal", self._grid.theta_marginal)
 
     @property
     def model_fits(self) -> bool:
@@ -530,35 +615,14 @@ class VehicleEstimator:
 
     @property
     def at_limit(self) -> bool:
-        return self._memo("at_limit", self._at_limit)
-
-    def _at_limit(self) -> bool:
         """Theta rests on a limit of the profile's range: the data want it beyond."""
-        w = self._theta_marginal()
-        prior = self._grid.prior_theta
-        limit = self.config.edge_mass_max
-        for end in (slice(0, 2), slice(-2, None)):
-            mass = float(w[end].sum())
-            if mass > limit and mass > 3.0 * float(prior[end].sum()):
-                return True
-        return False
+        return self._posterior().at_limit
 
     @property
     def nuisance_at_limit(self) -> bool:
-        return self._memo("nuisance_at_limit", self._nuisance_at_limit)
-
-    def _nuisance_at_limit(self) -> bool:
         """The best explanation of the reported class needs the tyre stiffness or the slip
-        offset at the end of its range: the profile's tyre does not describe this car (or a
-        force or radius is off by more than the ranges allow), so no road class can be
-        claimed from it. The best cell, not the class's marginal: after the random walk of
-        theta the class's cells also carry the nuisances that other classes needed (a dry
-        road with a soft tyre looks like ice with a stiff one at moderate slip)."""
-        g = self._grid
-        n_t, n_d, n_f = g.shape
-        block = g.weights.reshape(g.shape)[g.rows(self.road_class)]
-        _, d, f = np.unravel_index(int(np.argmax(block)), block.shape)
-        return d in (0, n_d - 1) or f in (0, n_f - 1)
+        offset at the end of its range (:class:`_Posterior`)."""
+        return self._posterior().nuisance_at_limit
 
     # ------------------------------------------------------------------ step
     def step(self, t_s: float, wheels: dict[Wheel, float], inputs: VehicleInputs) -> None:
@@ -603,10 +667,11 @@ class VehicleEstimator:
         self._brake_state(t_s, total_force, inputs)
         share = self._force_shares(total_force)
         a_true = self.accel_est_m_s2
-        for wheel in Wheel:
+        for wheel in _WHEELS:
             readout = self.wheels[wheel]
             load = max(
-                profile.normal_load_n_at(wheel, a_true), 0.2 * profile.static_normal_load_n(wheel)
+                profile.normal_load_n_at(wheel, a_true),
+                0.2 * profile.static_normal_load_n(wheel),
             )
             readout.force_n = share[wheel]
             readout.mu = share[wheel] / load
@@ -781,10 +846,10 @@ class VehicleEstimator:
             self._last_braking_s = t_s
 
     def _force_shares(self, force: float) -> dict[Wheel, float]:
-        shares = dict.fromkeys(Wheel, 0.0)
+        shares = dict.fromkeys(_WHEELS, 0.0)
         if self.braking:
             front = self.config.brake_front_share
-            for w in Wheel:
+            for w in _WHEELS:
                 shares[w] = force * (front if w.axle.value == "front" else 1 - front) / 2.0
             return shares
         driven = self.driven_wheels
@@ -812,7 +877,8 @@ class VehicleEstimator:
             old = self.radius_ratio[wheel]
             self.radius_ratio[wheel] = old + alpha * (ratio - old)
             self.radius_var[wheel] = max(
-                (1 - alpha) * self.radius_var[wheel] + alpha * alpha * (ratio - old) ** 2, 1e-7
+                (1 - alpha) * self.radius_var[wheel] + alpha * alpha * (ratio - old) ** 2,
+                1e-7,
             )
         self.calibrated_s += dt
 
@@ -952,8 +1018,8 @@ class VehicleEstimator:
             self.wheels[wheel].used = True
         # excitation: this frame alone tells some road classes apart, i.e. the best fit within
         # one class is worse than within another by ``excitation_nats`` (nuisances included)
-        per_cell = loglik.max(axis=1)
-        per_class = [float(per_cell[rows].max(initial=-np.inf)) for _, rows in grid.class_rows]
+        per_cell: list[float] = loglik.max(axis=1).tolist()
+        per_class = [max(per_cell[rows], default=-math.inf) for _, rows in grid.class_rows]
         finite = [x for x in per_class if x > -np.inf]
         if finite and max(finite) - min(finite) > cfg.excitation_nats:
             self.last_excited_s = self.t_s
@@ -961,21 +1027,11 @@ class VehicleEstimator:
         # oscillation, model error): at most one independent sample per ``correlation_s``, so
         # a frame's likelihood counts with weight dt / correlation_s (tempering); else a tiny
         # model error repeated at 80 Hz would become certainty
-        weight = alpha
-        # post = log(max(w, 1e-300)) + weight * loglik, on theta's rows (in the work buffer)
-        post = np.maximum(w, 1e-300, out=grid._work.ravel()).reshape(loglik.shape)
-        np.log(post, out=post)
-        loglik *= weight
-        post += loglik
         # Model-free bound: the tyres have just transmitted |F| / (m g) on average, so the road
         # gives at least that (less the accelerometer noise): no lower mu_max is possible
         used = abs(self.force_n) / (self.profile.mass_kg * GRAVITY_M_S2) - cfg.mu_proof_margin
-        if used > 0:
-            post[self.profile.tyre.mu_s / grid.theta_axis < used] -= 20.0
-        post -= post.max()
-        new = np.exp(post).ravel()
-        new /= new.sum()
-        grid.weights = new
+        ruled_out = self.profile.tyre.mu_s / grid.theta_axis < used if used > 0 else None
+        grid.weights = grid.posterior(w, loglik, alpha, ruled_out)
         self._memo_values = {}
         if self.last_excited_s == self.t_s:
             self.excited_class = self.road_class
