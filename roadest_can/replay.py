@@ -243,6 +243,15 @@ def _run(
                 row += csv_extra()
             writer_csv.writerow(row)
 
+    # A core that can say until when its ticks do nothing (the vehicle core: samples are applied
+    # at their own timestamps, whichever tick applies them) has those ticks left out: a tick is
+    # run only from half a period before its next output's deadline (the core's own check
+    # decides there), and the last tick left out is run before a frame stamped earlier than
+    # the newest (so samples are applied in the batches they would have been). The one-wheel
+    # core predicts in every tick: all of its ticks run.
+    quiet_until: Callable[[], float] | None = getattr(core, "quiet_until", None)
+    quiet_margin_s = 0.5 * period
+    skipped_tick = -math.inf  # the last tick left out since the last tick run (-inf: none)
     frames_in = 0
     bad_timestamps = steps_back = gaps = segments = first_bad_line = 0
     longest_gap_s = covered_s = 0.0
@@ -262,6 +271,7 @@ def _run(
                 continue
             if segments:  # a discontinuity: end this segment as the log's end would
                 run_tick(t0 + k * period)
+                skipped_tick = -math.inf
                 covered_s += t_newest - t0
                 if t > high:
                     gaps += 1
@@ -276,9 +286,23 @@ def _run(
         elif t > t_newest:
             t_newest = t
             low, high = t - tolerance_s, t + max_gap_s
-        while (tick := t0 + k * period) < t:
-            run_tick(tick)
-            k += 1
+        elif t < t_newest and skipped_tick > -math.inf:
+            run_tick(skipped_tick)  # out of order: the samples before it in their own batch
+            skipped_tick = -math.inf
+        if quiet_until is None:
+            while (tick := t0 + k * period) < t:
+                run_tick(tick)
+                k += 1
+        else:
+            quiet_s = quiet_until() - quiet_margin_s
+            while (tick := t0 + k * period) < t:
+                if tick < quiet_s:
+                    skipped_tick = tick
+                else:
+                    run_tick(tick)
+                    skipped_tick = -math.inf
+                    quiet_s = quiet_until() - quiet_margin_s
+                k += 1
         if merge:
             out.write(frame)
         core.on_frame(frame)

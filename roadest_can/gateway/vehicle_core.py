@@ -211,6 +211,20 @@ class VehicleCore:
             as_fd(out)
         return out
 
+    def quiet_until(self) -> float:
+        """s: a tick before this time does nothing that a later tick would not do the same (no
+        output is due before it; samples waiting are applied at their own timestamps by the
+        next tick that runs, in the order they came). Replay leaves such ticks out. -inf while
+        a schedule is not anchored (every tick counts)."""
+        first = self.estimates._anchor_s
+        second = self.status_frames._anchor_s
+        if first is None or second is None:
+            return -math.inf
+        return min(
+            first + self.estimates._index * self.estimates.period_s,
+            second + self.status_frames._index * self.status_frames.period_s,
+        )
+
     def csv_extra(self) -> list[str]:
         c = self.last_condition
         if c is None:
