@@ -40,6 +40,11 @@ def _pct(x: float) -> str:
     return f"{100 * x:.1f} %"
 
 
+def _parts(run: dict[str, Any]) -> str:
+    """A run's parts (``benchmarks/live_parts.py``) as ``name time`` pairs, µs a tick."""
+    return ", ".join(f"{name} {us:.0f}" for name, us in run["parts"]["us_per_tick"].items())
+
+
 def _step(name: str) -> Row:
     return Row(
         f"{name} step (predict + update)",
@@ -219,6 +224,15 @@ ROWS: dict[str, list[Row]] = {
             lambda s: f"1 kHz loop {_pct(s['live']['loop_1khz']['cpu_share_of_one_core'])}",
             "≤ 2 %",
             lambda s: s["live"]["target_met"],
+        ),
+        Row(
+            "live, vehicle mode, 100 Hz loop, by part (one run with its parts timed), µs a tick",
+            lambda s: _parts(s["live"]["loop_100hz_parts"]),
+            lambda s: (
+                f"{_pct(s['live']['loop_100hz_parts']['cpu_share_of_one_core'])} in all; "
+                f"{_pct(s['live']['cpu_share_parts_run_without_bus_calls'])} without "
+                "python-can's receive and send calls"
+            ),
         ),
     ],
     "fleet": [

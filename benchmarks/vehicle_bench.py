@@ -14,13 +14,20 @@
   interpreted (:func:`roadest_can.buildinfo.interpreted_copy`): the speed-up and whether the
   outputs (frames and CSV) are byte-identical.
 * **Live**: the real :class:`~roadest_can.gateway.daemon.GatewayDaemon` in vehicle mode (RAV4
-  map, compact SUV) on python-can's in-process ``virtual`` bus, a sender thread playing the
+  map, compact SUV) on python-can's in-process ``virtual`` bus, a player thread sending the
   ``car_hil`` scenario's input frames on their own timestamps (WHEEL_SPEEDS and KINEMATICS at
   100 Hz as on a real car, BRAKE_MODULE 50 Hz, SPEED 20 Hz: 270 frames/s; foreign traffic is
-  the kernel filter's on SocketCAN, see the live section for the virtual bus' cost of it). CPU
-  share of one core: the gateway's two threads' CPU clocks over the wall time, with the loop at
-  100 Hz (RoadEstimate's 10 ms cycle: what a car needs; target at most 2 %) and, for comparison,
-  at the default 1 kHz (whose idle wake-ups alone cost about 2.6 % here, ``live`` section).
+  the kernel filter's on SocketCAN, see the live section for the virtual bus' cost of it). The
+  player's bus is the gateway's only peer (it also records the gateway's frames), so the
+  virtual bus deep-copies each of the gateway's frames once, as one other node would receive
+  it. CPU share of one core: the CPU clocks of the gateway's two threads (the loop and the bus
+  link's) from the loop's first tick (start-up excluded) to 0.3 s after the last input, over
+  that wall time; the player's thread is not counted. The loop at 100 Hz (RoadEstimate's 10 ms
+  cycle: what a car needs; target at most 2 %; median of 5 runs, each with the load average as
+  it ended) and, for comparison, at the default 1 kHz. One more 100 Hz run with the loop's parts
+  timed (:mod:`benchmarks.live_parts`: wake-up, python-can's receive and send calls, the link,
+  the gate, the core's tick, the status file, the rest), which gives the share without the
+  virtual bus's own calls too (on SocketCAN those are python-can's socket reads and writes).
 """
 
 from __future__ import annotations
@@ -42,6 +49,7 @@ import numpy as np
 from benchmarks.common import OUT_DIR, ROOT, paper_inputs, ratio, side_by_side
 from benchmarks.estimator_step import _runner, build, vehicle_runner
 from benchmarks.live_bench import _rss_kb, _thread_cpu_s
+from benchmarks.live_parts import PartTimedDaemon, PartTimes
 from roadest_can.buildinfo import compiled_modules, interpreted_copy
 from roadest_can.canlog import iter_log
 from roadest_can.gateway.config import GatewayConfig, load_gateway_config
@@ -154,7 +162,9 @@ def replay_figures(quick: bool) -> dict[str, Any]:
 
 
 class _CarSender(threading.Thread):
-    """Plays ``frames`` (time-ordered ``can.Message`` s) on their own timestamps."""
+    """Plays ``frames`` (time-ordered ``can.Message`` s) on their own timestamps. Its bus is the
+    gateway's only peer on the channel: it also records what the gateway sends (read after the
+    run), so each of the gateway's frames is copied once, as for one other node on a real bus."""
 
     def __init__(self, channel: str, frames: list[can.Message]) -> None:
         super().__init__(name="bench-car-sender", daemon=True)
@@ -173,7 +183,6 @@ class _CarSender(threading.Thread):
             self.bus.send(msg)
             self.sent += 1
         self.elapsed_s = time.monotonic() - started
-        self.bus.shutdown()
 
 
 def _input_frames(log: Path) -> list[can.Message]:
@@ -184,7 +193,18 @@ def _input_frames(log: Path) -> list[can.Message]:
     ]  # fmt: skip
 
 
-def live_once(frames: list[can.Message], rate_hz: float, tag: str) -> dict[str, Any]:
+def _looping(daemon: GatewayDaemon) -> bool:
+    """The daemon is in its loop (bus open, start-up done, a tick run): the CPU clocks start
+    here, so the figures are the loop's, not the start-up's."""
+    scheduler = daemon.scheduler
+    return daemon.link is not None and scheduler is not None and scheduler.stats.ticks > 0
+
+
+def live_once(
+    frames: list[can.Message], rate_hz: float, tag: str, parts: bool = False
+) -> dict[str, Any]:
+    """One live run; ``parts``: with the loop's parts timed (:mod:`benchmarks.live_parts`,
+    whose timer calls add to the total)."""
     channel = f"bench-car-{tag}-{time.monotonic_ns()}"
     base = vehicle_config(rate_hz)
     config = dataclasses.replace(
@@ -195,38 +215,48 @@ def live_once(frames: list[can.Message], rate_hz: float, tag: str) -> dict[str, 
                                   status_file=str(OUT_DIR / f"car-status-{tag}.json")),
     )  # fmt: skip
     duration_s = frames[-1].timestamp - frames[0].timestamp
-    listener = can.Bus(interface="virtual", channel=channel)
-    daemon = GatewayDaemon(config, max_runtime_s=duration_s + 5.0)
+    sender = _CarSender(channel, frames)  # the gateway's one peer, from its first frame
+    daemon_class = PartTimedDaemon if parts else GatewayDaemon
+    daemon = daemon_class(config, max_runtime_s=duration_s + 5.0)
     loop = threading.Thread(target=daemon.run, name="gateway-loop", daemon=True)
     loop.start()
     deadline = time.monotonic() + 10.0
-    while (daemon.link is None or not daemon.link.wait_open(0.01)) and time.monotonic() < deadline:
+    while not _looping(daemon) and time.monotonic() < deadline:
         time.sleep(0.01)
     assert daemon.link is not None and daemon.link.thread is not None
     rx = daemon.link.thread
-    sender = _CarSender(channel, frames)
-    cpu0, wall0 = _thread_cpu_s(loop) + _thread_cpu_s(rx), time.monotonic()
+    loop_cpu0, rx_cpu0, wall0 = _thread_cpu_s(loop), _thread_cpu_s(rx), time.monotonic()
+    if isinstance(daemon, PartTimedDaemon):
+        daemon.parts = PartTimes()  # from here, as the CPU clocks
     sender.start()
     sender.join()
     time.sleep(0.3)  # the last frames through the loop
-    cpu1, wall1 = _thread_cpu_s(loop) + _thread_cpu_s(rx), time.monotonic()
-    loop_cpu = _thread_cpu_s(loop)
+    loop_cpu1, rx_cpu1, wall1 = _thread_cpu_s(loop), _thread_cpu_s(rx), time.monotonic()
+    breakdown = (
+        daemon.breakdown(loop_cpu1 - loop_cpu0, wall1 - wall0)
+        if isinstance(daemon, PartTimedDaemon)
+        else None
+    )
     gate = daemon.core.gate
     accepted, rejected = gate.accepted, gate.rejected
     lateness = daemon.scheduler.stats.summary() if daemon.scheduler else None
     daemon.stop_requested.set()
     loop.join(5.0)
     estimates = 0
-    while (msg := listener.recv(timeout=0)) is not None:
+    while (msg := sender.bus.recv(timeout=0)) is not None:
         estimates += msg.arbitration_id == ROAD_ESTIMATE_ID
-    listener.shutdown()
+    sender.bus.shutdown()
+    wall = wall1 - wall0
     result: dict[str, Any] = {
         "loop_hz": rate_hz, "duration_s": duration_s,
         "input_hz_sent": sender.sent / sender.elapsed_s, "inputs_sent": sender.sent,
         "inputs_accepted": accepted, "rejected": rejected,
         "road_estimates_received": estimates,
-        "cpu_share_of_one_core": (cpu1 - cpu0) / (wall1 - wall0),
-        "loop_thread_cpu_s_total": loop_cpu,
+        "cpu_share_of_one_core": (loop_cpu1 - loop_cpu0 + rx_cpu1 - rx_cpu0) / wall,
+        "cpu_share_loop_thread": (loop_cpu1 - loop_cpu0) / wall,
+        "cpu_share_link_thread": (rx_cpu1 - rx_cpu0) / wall,
+        "loop_thread_cpu_s": loop_cpu1 - loop_cpu0,
+        "load_average_1min": os.getloadavg()[0],
     }  # fmt: skip
     if lateness is not None:
         result["lateness_us"] = {
@@ -235,6 +265,8 @@ def live_once(frames: list[can.Message], rate_hz: float, tag: str) -> dict[str, 
             "max": lateness.max_s * 1e6,
             "overruns": lateness.overruns,
         }
+    if breakdown is not None:
+        result["parts"] = breakdown
     return result
 
 
@@ -244,17 +276,25 @@ def live_figures(quick: bool) -> dict[str, Any]:
     frames = _input_frames(log)
     if quick:
         frames = [m for m in frames if m.timestamp - frames[0].timestamp < 3.0]
-    runs = [live_once(frames, 100.0, f"100-{k}") for k in range(1 if quick else 3)]
+    runs = [live_once(frames, 100.0, f"100-{k}") for k in range(1 if quick else 5)]
     at_1khz = live_once(frames, 1000.0, "1000")
+    parts = live_once(frames, 100.0, "parts", parts=True)
     shares = [r["cpu_share_of_one_core"] for r in runs]
     median = float(np.median(shares))
+    share = parts["parts"]["share_of_one_core"]
     return {
-        "bus": "python-can virtual (in-process)",
+        "bus": "python-can virtual (in-process); the gateway's one peer is the player",
+        "measured": "CPU clocks of the gateway's two threads (loop, bus link) from its first "
+        "loop tick to 0.3 s after the last input; not the player's thread",
         "scenario": "car_hil",
         "loop_100hz_runs": runs,
         "cpu_share_loop_100hz_each": shares,
         "cpu_share_loop_100hz_median": median,
         "loop_1khz": at_1khz,
+        "loop_100hz_parts": parts,
+        "cpu_share_parts_run_without_bus_calls": parts["cpu_share_of_one_core"]
+        - share["bus_recv"]
+        - share["bus_send"],
         "memory_kb": _rss_kb(),
         "target": f"<= {TARGET_CPU_SHARE:.0%} of a core (median run, loop 100 Hz)",
         "target_met": median <= TARGET_CPU_SHARE,

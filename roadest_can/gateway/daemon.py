@@ -12,7 +12,9 @@ new config is logged and the running one kept.
 
 from __future__ import annotations
 
+import gc
 import logging
+import math
 import os
 import signal
 import threading
@@ -92,6 +94,7 @@ class GatewayDaemon:
     # -- main loop ------------------------------------------------------------------------------
     def run(self) -> int:
         config = self.config
+        _freeze_startup_objects()  # before the bus opens: its frames do not wait for it
         started = time.monotonic()  # --duration counts from here: waiting for the bus is run time
         self.link = BusLink(config.bus, self.core.gate.can_filters())
         self.link.start()
@@ -115,10 +118,12 @@ class GatewayDaemon:
         )
         next_save = started + config.state.save_interval_s
         next_status = started
+        stop = self.stop_requested
+        end_s = math.inf if self.max_runtime_s is None else started + self.max_runtime_s
         try:
-            while not self._should_end(started):
-                now = scheduler.wait(self.stop_requested.is_set)
-                if self.stop_requested.is_set():
+            while not stop.is_set():
+                now = scheduler.wait(stop.is_set)
+                if stop.is_set() or now >= end_s:  # end_s: max_runtime_s after the start
                     break
                 wall = time.time()
                 if abs(wall - (wall_offset + now)) > CLOCK_STEP_TOLERANCE_S:
@@ -133,6 +138,7 @@ class GatewayDaemon:
                 if self._reload_requested:
                     self._reload_requested = False
                     self.reload()
+                    scheduler = self.scheduler or scheduler  # a new loop rate: a new scheduler
                 if next_stats is not None and now >= next_stats:
                     next_stats = now + self.config.loop.stats_interval_s
                     log.info("%s", self.stats_line())
@@ -219,6 +225,7 @@ class GatewayDaemon:
             self.link.start()
         if self.scheduler is not None and new.loop.rate_hz != 1.0 / self.scheduler.period_s:
             self.scheduler = DeadlineScheduler(1.0 / new.loop.rate_hz)
+        _freeze_startup_objects()
         log.info("config reloaded from %s", self.config_path)
         self.notifier.ready("config reloaded")
         return True
@@ -282,6 +289,18 @@ class GatewayDaemon:
                 f"late_max={lateness.max_s * 1e6:.0f}us",
             ]
         return " ".join(parts)
+
+
+def _freeze_startup_objects() -> None:
+    """Collect once, then move every object alive (the DBC, the config, numpy, the estimator's
+    tables) into the collector's permanent generation (``gc.freeze``): the loop's full
+    collections then traverse only what it allocated since, instead of stalling a tick for tens
+    of milliseconds over the start-up's tens of thousands of objects (issue 16, item 7:
+    ``benchmarks/vehicle_bench.py``). After a reload, the objects of the replaced config, now
+    garbage, are released by the collection first."""
+    gc.unfreeze()
+    gc.collect()
+    gc.freeze()
 
 
 def config_for(args_config: str | None, bus: str | None) -> tuple[GatewayConfig, Path | None]:

@@ -11,7 +11,6 @@ from __future__ import annotations
 import ctypes
 import sys
 import time
-from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -19,6 +18,8 @@ import numpy as np
 
 #: linux/prctl.h
 PR_SET_TIMERSLACK = 29
+#: s; the longest single sleep of :meth:`DeadlineScheduler.wait` (how often it polls for a stop)
+STOP_POLL_S = 0.05
 
 
 @dataclass(frozen=True)
@@ -33,25 +34,47 @@ class LatenessSummary:
 
 
 class LatenessStats:
-    """Counts ticks and overruns; keeps the last ``window`` lateness values for percentiles."""
+    """Counts ticks and overruns; keeps the last ``window`` lateness values for percentiles.
+
+    The window is a ring of floats in a numpy array, so a summary (the status file's, every
+    second) partitions it in place of copying 10,000 values out of a deque first."""
 
     def __init__(self, window: int = 10_000) -> None:
         self.ticks = 0
         self.overruns = 0
         self.max_s = 0.0
-        self._recent: deque[float] = deque(maxlen=window)
+        self._recent = np.zeros(window)
+        self._window = window
 
     def record(self, lateness_s: float, overrun: bool) -> None:
+        self._recent[self.ticks % self._window] = lateness_s
         self.ticks += 1
         self.overruns += overrun
-        self.max_s = max(self.max_s, lateness_s)
-        self._recent.append(lateness_s)
+        if lateness_s > self.max_s:
+            self.max_s = lateness_s
 
     def summary(self) -> LatenessSummary:
-        if not self._recent:
+        n = min(self.ticks, self._window)
+        if n == 0:
             return LatenessSummary(self.ticks, self.overruns, 0.0, 0.0, self.max_s)
-        p50, p99 = np.percentile(np.fromiter(self._recent, float), [50, 99])
-        return LatenessSummary(self.ticks, self.overruns, float(p50), float(p99), self.max_s)
+        p50, p99 = _percentiles(self._recent[:n], (50.0, 99.0))
+        return LatenessSummary(self.ticks, self.overruns, p50, p99, self.max_s)
+
+
+def _percentiles(values: np.ndarray, q: tuple[float, ...]) -> list[float]:
+    """``np.percentile(values, q)`` (its default, linear interpolation between the two order
+    statistics around ``(n - 1) q / 100``) from one partition of a copy of ``values``."""
+    n = len(values)
+    ranks = [(n - 1) * p / 100.0 for p in q]
+    below = [int(r) for r in ranks]
+    kth = sorted({k for b in below for k in (b, min(b + 1, n - 1))})
+    part = np.partition(values, kth)
+    out = []
+    for r, b in zip(ranks, below, strict=True):
+        lo = float(part[b])
+        hi = float(part[min(b + 1, n - 1)])
+        out.append(lo + (hi - lo) * (r - b))
+    return out
 
 
 def set_timer_slack(slack_ns: int) -> bool:
@@ -100,13 +123,15 @@ class DeadlineScheduler:
         ``should_stop`` is polled while sleeping at most every 50 ms (long periods stay
         interruptible by signals).
         """
+        # one clock reading a pass, the last one is the wake-up time: a tick at 100 Hz reads the
+        # clock twice and sleeps once, straight to its deadline
         while True:
-            remaining = self.next_s - self._clock()
+            now = self._clock()
+            remaining = self.next_s - now
             if remaining <= 0 or (should_stop is not None and should_stop()):
                 break
-            self._sleep(min(remaining, 0.05))
-        now = self._clock()
-        lateness = now - self.next_s
+            self._sleep(remaining if remaining < STOP_POLL_S else STOP_POLL_S)
+        lateness = -remaining
         # deadlines that passed entirely while this tick was late: skipped, not run back to back
         missed = int(lateness // self.period_s) if lateness >= self.period_s else 0
         self.stats.record(max(lateness, 0.0), missed > 0)

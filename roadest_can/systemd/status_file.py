@@ -18,7 +18,7 @@ import json
 import os
 import tempfile
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass, fields
 from pathlib import Path
 
 from roadest_can.errors import InvalidInputError
@@ -70,16 +70,24 @@ def status_path(env: Mapping[str, str] | None = None) -> Path:
 
 
 def write_status(path: Path, status: ServiceStatus) -> None:
-    """Replace the status file atomically, so a reader never sees half a file."""
-    record = asdict(status)
+    """Replace the status file atomically, so a reader never sees half a file.
+
+    The daemon's loop calls this every second, so it does only what it needs: a flat record
+    (no ``asdict`` deep copy), one encode and one write, and the directory is created only when
+    it is missing."""
+    record = {f.name: getattr(status, f.name) for f in fields(status)}  # flat: no deep copy
     record["state"] = status.state.value
+    text = json.dumps(record)
     if path.exists() and not path.is_file():  # renaming onto a device would replace the node
         raise IsADirectoryError(errno.EISDIR, "not a regular file", str(path))
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    try:
+        fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    except FileNotFoundError:  # the directory is gone (or never was): create it, once
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as handle:
-            json.dump(record, handle)
+            handle.write(text)
         os.replace(tmp_name, path)
     except BaseException:
         Path(tmp_name).unlink(missing_ok=True)
