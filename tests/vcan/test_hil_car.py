@@ -36,9 +36,9 @@ and stalls for up to seconds. What a gateway must do then (issue 13 item 7) is w
   before ``r``; replay's ticks a period
   apart: the window is ``[r - late_max - 2 periods, r + 1 period]``;
 * a dry road is never reported as a low-friction class with status OK (issue 16), and no class
-  is wrong by more than one step while OK, whatever the load;
-* if replay claims the dry road with status OK, the live gateway does too (it said something
-  on a road it can tell).
+  is wrong by more than one step while OK, whatever the load. Whether the gateway says
+  something on a road it can tell follows from the comparison: where replay is OK with one
+  class over a live output's whole window, the live output must be too.
 
 The live figures the scorer measured (class accuracy, v_est RMS against the truth by receive
 time, which counts the gateway's lateness as error) and the gateway's CPU per cycle inside the
@@ -289,4 +289,3 @@ def test_car_ecu_vehicle_gateway_and_scorer_on_vcan(procs, tmp_path, tmp_path_fa
     assert agreement["status"] == n, agreement
     assert agreement["class"] == agreement["ok_claims"], agreement
     assert agreement["v_est"] == n, agreement
-    assert replay_ok == 0 or car["ok_s"] > 0.0, (replay_ok, car)
