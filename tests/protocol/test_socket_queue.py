@@ -63,3 +63,30 @@ def test_no_count_without_a_kernel_socket() -> None:
         assert kernel_drops(None) is None
     finally:
         bus.shutdown()
+
+
+def test_the_link_counts_kernel_drops_over_its_sockets() -> None:
+    """BusLink.kernel_dropped: the open socket's drops plus those of sockets it closed."""
+    import dataclasses
+
+    from roadest_can.gateway.buslink import BusLink
+    from roadest_can.gateway.config import BusConfig
+
+    rx, tx = _pair()
+    rx.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+    for _ in range(100):
+        tx.sendto(b"x" * 64, rx.getsockname())
+    dropped = socket_drops(rx)
+    assert dropped
+    bus = can.Bus(interface="virtual", channel="socket-queue-link")
+    bus.socket = rx  # type: ignore[attr-defined]  # what a SocketCAN bus holds
+    config = dataclasses.replace(BusConfig(), interface="virtual", channel="socket-queue-link")
+    link = BusLink(config, None, open_bus=lambda: bus)
+    link._bus = bus  # opened, as the link's thread would
+    try:
+        assert link.kernel_dropped() == dropped
+        link._close()  # a reopen: the closed socket's drops stay counted
+        assert link.kernel_dropped() == dropped
+    finally:
+        rx.close()
+        tx.close()
