@@ -33,8 +33,9 @@ and stalls for up to seconds. What a gateway must do then (issue 13 item 7) is w
   (0.1 m/s). A tick that sends at ``r`` took the frames the kernel had queued at some moment
   between its deadline and ``r``; its deadline is at most the gateway's worst lateness
   (``late_max``, which the next tick measures and so includes this tick's work) plus one period
-  before ``r``; replay's ticks a period
-  apart: the window is ``[r - late_max - 2 periods, r + 1 period]``;
+  before ``r``; replay's ticks a period apart: the window is ``[r - late_max - 2 periods,
+  r + 1 period]`` (before the first input, the state is what the gateway sent before the
+  player began);
 * a dry road is never reported as a low-friction class with status OK (issue 16), and no class
   is wrong by more than one step while OK, whatever the load. Whether the gateway says
   something on a road it can tell follows from the comparison: where replay is OK with one
@@ -277,7 +278,13 @@ def test_car_ecu_vehicle_gateway_and_scorer_on_vcan(procs, tmp_path, tmp_path_fa
     assert done.returncode == 0, done.stderr[-3000:]
     replay = replay_rows(replay_csv)
     first, last = replay[0][0], replay[-1][0]
-    live = [o for o in live_outputs(recording) if first <= o[0] <= last]
+    outputs = live_outputs(recording)
+    live = [o for o in outputs if first <= o[0] <= last]
+    # a late tick sending after the first input may have read the bus before it arrived: its
+    # state is the gateway's before any input, which is what it sent before the player began
+    before_inputs = [o for o in outputs if o[0] < first]
+    assert before_inputs, "no output before the inputs: the gateway was not running"
+    replay.insert(0, (first - 1e-6, *before_inputs[-1][1:]))
     agreement = compare(live, replay, late_max_s + 2 * LOOP_PERIOD_S, LOOP_PERIOD_S)
     replay_ok = sum(1 for row in replay if row[1] is Status.OK)
     print(
