@@ -36,10 +36,13 @@ import numpy as np
 from roadest_can.errors import ConfigError, InvalidInputError
 from roadest_can.protocol.kinds import InputKind
 from roadest_can.typed_config import build
-from roadest_can.vehicle.profile import GRAVITY_M_S2, VehicleProfile, Wheel
+from roadest_can.vehicle.profile import GRAVITY_M_S2, TyreParams, VehicleProfile, Wheel
 from roadest_can.vehicle.road_class import RoadClass, classify_theta
 
 _T = TypeVar("_T")
+
+#: the wheels in Wheel's order (iterating a tuple, not the Enum class, in the per-frame path)
+_WHEELS: tuple[Wheel, ...] = tuple(Wheel)
 
 #: the input kind of each wheel's speed
 WHEEL_KIND = {
@@ -202,7 +205,15 @@ class _ThetaGrid:
     a slip offset ``delta`` of the measured axle against the reference (radius calibration
     residual) and a scale ``fscale`` of the tyre's slip stiffness (the slope, not the peak).
     Marginalising over them is what keeps theta honest: a slip that a 0.3 % radius error
-    explains is no evidence about the road."""
+    explains is no evidence about the road.
+
+    The arithmetic is laid out for speed (a grid update is most of a car log's replay): what
+    depends only on the nuisances (the slip speed, its square root and exponential, the
+    bristle term) is computed once on the nuisance plane (``n_d * n_f`` cells) and broadcast
+    over theta's rows, the per-cell passes write into buffers kept from update to update, and
+    the road classes are the theta rows' contiguous runs (theta ascends, its class descends).
+    Each cell's value is the same expression, evaluated in the same order, as on the full grid.
+    """
 
     def __init__(
         self, theta_range: tuple[float, float], mu_s: float, cfg: VehicleEkfConfig
@@ -216,6 +227,10 @@ class _ThetaGrid:
         self.theta = np.repeat(theta, n_d * n_f)
         self.delta = np.tile(np.repeat(delta, n_f), n_t)
         self.fscale = np.tile(fscale, n_t * n_d)
+        #: one theta row's nuisance plane (delta slower than fscale, as in the flat grid)
+        self.delta_plane = np.repeat(delta, n_f)
+        self.fscale_plane = np.tile(fscale, n_d)
+        self._theta_column = theta.reshape(n_t, 1)
         prior_d = np.exp(-0.5 * (delta / cfg.slip_offset_std) ** 2)
         prior_f = np.exp(-0.5 * (np.log(fscale) / math.log(cfg.stiffness_prior_ratio)) ** 2)
         prior_f /= prior_f.sum()
@@ -229,41 +244,210 @@ class _ThetaGrid:
         prior_t /= prior_t.sum()
         prior = np.outer(prior_t, np.outer(prior_d / prior_d.sum(), prior_f))
         self.prior = prior.ravel()
+        #: the prior's marginals of theta (n_t) and of the nuisances (n_d * n_f)
+        self.prior_theta = self.prior.reshape(n_t, -1).sum(axis=1)
+        self.prior_nuisance = self.prior.reshape(n_t, -1).sum(axis=0)
+        #: each road class's theta rows (RoadClass order; an empty slice for a class that the
+        #: profile's theta range does not reach)
+        self.class_rows = tuple((c, _rows_of(self.classes, c.value)) for c in RoadClass)
+        self.theta_list: list[float] = theta.tolist()
+        self.prior_theta_list: list[float] = self.prior_theta.tolist()
         self.weights = self.prior.copy()
         self.nis: list[float] = []
+        rows = (n_t, n_d * n_f)
+        self._denom = np.empty(rows)
+        self._mu_pred = np.empty(rows)
+        self._r = np.empty(rows)
+        self._loglik = np.empty(rows)
+        self._work = np.empty(rows)
+        self._mix_left = np.empty((n_t, 2))
+        self._mix_left[:, 0] = self.prior_theta
+        self._mix_right = np.empty((2, n_d * n_f))
+
+    def rows(self, road_class: RoadClass) -> slice:
+        """The theta rows of ``road_class``."""
+        return self.class_rows[_CLASS_INDEX[road_class]][1]
+
+    def likelihood(
+        self, v_r_meas: float, v_w: float, mu_meas: float, var_vr: float, tyre: TyreParams,
+        mu_noise_var: float,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+        """``(loglik, mu_pred, r)`` of the averaged frame on every cell, each ``(n_t, n_d *
+        n_f)``: the LuGre steady state ``mu_pred`` of eq. (6) at the slip speed ``v_r_meas``
+        less the cell's slip offset, its variance ``r`` (force noise plus the slip noise
+        ``var_vr`` through the slope) and ``-(mu_meas - mu_pred)^2 / (2 r)``. The arrays are
+        buffers that the next call overwrites."""
+        speed = abs(v_w)
+        # the slip offset delta is part of the measured slip: true v_r = v_r,meas - delta |v_w|
+        v_r = v_r_meas - self.delta_plane * speed
+        a = np.sqrt(v_r * v_r + tyre.abs_eps_m_s**2)
+        g = tyre.mu_c + (tyre.mu_s - tyre.mu_c) * np.exp(-np.sqrt(a / tyre.v_s))
+        # the stiffness nuisance f scales the slope sigma0 L / kappa at zero slip, not the peak
+        bristle = tyre.kappa * speed / (tyre.L * self.fscale_plane)
+        # denom = theta sigma0 a / g + bristle (theta's rows times the nuisance plane)
+        denom = np.multiply(self._theta_column, tyre.sigma0 * a / g, out=self._denom)
+        denom += bristle
+        mu_pred = np.divide(tyre.sigma0 * v_r, denom, out=self._mu_pred)
+        mu_pred += tyre.sigma2 * v_r
+        # d mu / d v_r at fixed v_w: sigma0 bristle / denom^2
+        dmu = np.multiply(denom, denom, out=self._r)
+        np.divide(tyre.sigma0 * bristle, dmu, out=dmu)
+        r = np.square(dmu, out=dmu)
+        r *= var_vr
+        r += mu_noise_var
+        loglik = np.subtract(mu_meas, mu_pred, out=self._loglik)
+        np.square(loglik, out=loglik)
+        loglik *= -0.5
+        loglik /= r
+        return loglik, mu_pred, r
+
+    def posterior(
+        self,
+        w: np.ndarray,
+        loglik: np.ndarray,
+        weight: float,
+        ruled_out: np.ndarray | None,
+    ) -> np.ndarray:
+        """The normalised ``w * exp(weight * loglik)`` (a new array; ``loglik`` is consumed),
+        its rows ``ruled_out`` (theta rows, boolean, or None) times ``exp(-20)``. Computed as
+        ``w * exp(weight * (loglik - max))``; where that underflows (every cell that the
+        weights keep has a likelihood 700 nats below the best), in logarithms."""
+        tempered = np.subtract(loglik, float(loglik.max()), out=loglik)
+        tempered *= weight
+        if ruled_out is not None:
+            tempered[ruled_out] -= 20.0
+        new = np.exp(tempered)
+        new *= w.reshape(new.shape)
+        total = float(new.sum())
+        if not total > 1e-250:
+            post = np.log(np.maximum(w, 1e-300)).reshape(new.shape)
+            post += tempered
+            post -= post.max()
+            new = np.exp(post)
+            total = float(new.sum())
+        new /= total
+        return cast(np.ndarray, new.ravel())
 
     def mixed(self, mix_theta: float, mix_nuisance: float) -> np.ndarray:
         """The weights after theta's and the nuisances' random walks: each part is mixed with
-        its own prior, the other part's marginal kept."""
+        its own prior, the other part's marginal kept (a new array)."""
+        # w_t = (1 - m_t) w + m_t prior_t (x) colsum(w); then
+        # (1 - m_n) w_t + m_n rowsum(w_t) (x) prior_n, with rowsum(w_t) from the marginals:
+        # one rank-2 product and one scaled copy of w
         n_t = self.shape[0]
         w = self.weights.reshape(n_t, -1)
-        prior = self.prior.reshape(n_t, -1)
-        prior_t = prior.sum(axis=1)
-        prior_n = prior.sum(axis=0)
-        w = (1.0 - mix_theta) * w + mix_theta * np.outer(prior_t, w.sum(axis=0))
-        w = (1.0 - mix_nuisance) * w + mix_nuisance * np.outer(w.sum(axis=1), prior_n)
-        return w.ravel()
+        keep_t, keep_n = 1.0 - mix_theta, 1.0 - mix_nuisance
+        left, right = self._mix_left, self._mix_right  # [prior_t, rows_t], [cols, prior_n]
+        rows_t = np.multiply(w.sum(axis=1), keep_t, out=left[:, 1])
+        rows_t += self.prior_theta * (mix_theta * float(w.sum()))
+        np.multiply(w.sum(axis=0), mix_theta * keep_n, out=right[0])
+        np.multiply(self.prior_nuisance, mix_nuisance, out=right[1])
+        mixed = np.matmul(left, right)
+        mixed += np.multiply(w, keep_t * keep_n, out=self._work)
+        return cast(np.ndarray, mixed.ravel())
 
     def change_llr(self, loglik: np.ndarray) -> float:
         """log p(frame | the road changed just now) - log p(frame | it did not): the
         predictive of theta's prior (every class alike) with the nuisances' posterior, against
         the posterior's predictive."""
-        lik = np.exp(loglik - float(loglik.max()))
-        p_change = float(np.dot(self.fresh(), lik))
-        p_same = float(np.dot(self.weights, lik))
+        lik = np.subtract(loglik, float(loglik.max()), out=self._work)
+        np.exp(lik, out=lik)
+        # fresh() . lik = prior_t . (lik @ colsum(w)), without the outer product
+        n_t = self.shape[0]
+        nuisance = self.weights.reshape(n_t, -1).sum(axis=0)
+        p_change = float(np.dot(self.prior_theta, np.matmul(lik, nuisance)))
+        p_same = float(np.dot(self.weights, lik.ravel()))
         return math.log(max(p_change, 1e-300)) - math.log(max(p_same, 1e-300))
 
     def fresh(self) -> np.ndarray:
         """The weights of a road that just changed: theta's prior times the nuisances'
         present marginal."""
         n_t = self.shape[0]
-        prior_t = self.prior.reshape(n_t, -1).sum(axis=1)
         return cast(
-            np.ndarray, np.outer(prior_t, self.weights.reshape(n_t, -1).sum(axis=0)).ravel()
+            np.ndarray,
+            np.outer(self.prior_theta, self.weights.reshape(n_t, -1).sum(axis=0)).ravel(),
         )
 
     def theta_marginal(self) -> np.ndarray:
         return cast(np.ndarray, self.weights.reshape(self.shape[0], -1).sum(axis=1))
+
+
+#: position of each road class in :attr:`_ThetaGrid.class_rows`
+_CLASS_INDEX = {c: k for k, c in enumerate(RoadClass)}
+
+
+def _rows_of(classes: np.ndarray, code: int) -> slice:
+    """The rows whose class is ``code`` as a slice: theta ascends and mu_max = mu_s / theta
+    descends, so each class is one run of rows."""
+    rows = np.flatnonzero(classes == code)
+    if rows.size == 0:
+        return slice(0, 0)
+    first, last = int(rows[0]), int(rows[-1])
+    if last - first + 1 != rows.size:
+        raise ValueError(f"road class {code} is not one run of the theta grid")
+    return slice(first, last + 1)
+
+
+class _Posterior:
+    """The read-outs of one posterior, computed together once per grid update (the status of
+    every output tick asks for them) from theta's marginal and each theta row's best cell."""
+
+    def __init__(self, grid: _ThetaGrid, cfg: VehicleEkfConfig) -> None:
+        n_t = grid.shape[0]
+        w = grid.weights.reshape(n_t, -1)
+        marginal: list[float] = w.sum(axis=1).tolist()
+        best: list[float] = w.max(axis=1).tolist()
+        thetas = grid.theta_list
+        mean = 0.0
+        for p, t in zip(marginal, thetas, strict=True):
+            mean += p * t
+        var = 0.0
+        for p, t in zip(marginal, thetas, strict=True):
+            var += p * (t - mean) * (t - mean)
+        #: posterior mean and standard deviation of theta
+        self.theta = mean
+        self.theta_std = math.sqrt(max(var, 0.0))
+        # Probability of each road class from the best cell of the class (the profile over
+        # the nuisances and theta within the class, normalised over the classes). Summing the
+        # cells instead would let the class with the most cells that fit (a flat, slippery
+        # curve fits a small slip for many slip offsets and stiffnesses) win on volume alone
+        # when the data cannot tell the classes apart.
+        per_class = {c: max(best[rows], default=0.0) for c, rows in grid.class_rows}
+        total = sum(per_class.values()) or 1.0
+        self.probabilities = {c: v / total for c, v in per_class.items()}
+        road_class = RoadClass.DRY
+        confidence = -1.0
+        for c, prob in self.probabilities.items():
+            if prob > confidence:  # the first of equals, as max() over the classes
+                road_class, confidence = c, prob
+        self.road_class = road_class
+        self.confidence = confidence
+        # theta's posterior mean within the most probable class
+        rows = grid.rows(road_class)
+        mass = 0.0
+        moment = 0.0
+        for p, t in zip(marginal[rows], thetas[rows], strict=True):
+            mass += p
+            moment += p * t
+        self.theta_of_class = moment / mass if mass > 0.0 else mean
+        # theta rests on a limit of the profile's range: the data want it beyond
+        prior = grid.prior_theta_list
+        limit = cfg.edge_mass_max
+        low, high = marginal[0] + marginal[1], marginal[-2] + marginal[-1]
+        self.at_limit = (low > limit and low > 3.0 * (prior[0] + prior[1])) or (
+            high > limit and high > 3.0 * (prior[-2] + prior[-1])
+        )
+        # The best explanation of the reported class needs the tyre stiffness or the slip
+        # offset at the end of its range: the profile's tyre does not describe this car (or a
+        # force or radius is off by more than the ranges allow), so no road class can be
+        # claimed from it. The best cell, not the class's marginal: after the random walk of
+        # theta the class's cells also carry the nuisances that other classes needed (a dry
+        # road with a soft tyre looks like ice with a stiff one at moderate slip).
+        _, n_d, n_f = grid.shape
+        block = grid.weights.reshape(grid.shape)[rows]
+        cell = int(np.argmax(block)) % (n_d * n_f)
+        d, f = cell // n_f, cell % n_f
+        self.nuisance_at_limit = d in (0, n_d - 1) or f in (0, n_f - 1)
 
 
 class VehicleEstimator:
@@ -329,10 +513,18 @@ class VehicleEstimator:
     def restart_keeping_road(self) -> None:
         """After a long gap: speed and bias start over; theta's posterior and the radius
         ratios are kept (the road and the tyres did not change with the gap)."""
-        weights, ratios, variances = self._grid.weights, self.radius_ratio, self.radius_var
+        weights, ratios, variances = (
+            self._grid.weights,
+            self.radius_ratio,
+            self.radius_var,
+        )
         nis, calibrated_s = list(self._grid.nis), self.calibrated_s
         self.reset()
-        self._grid.weights, self.radius_ratio, self.radius_var = weights, ratios, variances
+        self._grid.weights, self.radius_ratio, self.radius_var = (
+            weights,
+            ratios,
+            variances,
+        )
         # the calibration's age too: restarted at 0 its running mean would take the next
         # sample whole (the shared recording restarts at each of its 0.1-0.7 s gaps)
         self.calibrated_s = calibrated_s
@@ -356,51 +548,28 @@ class VehicleEstimator:
             memo[key] = compute()
         return cast(_T, memo[key])
 
+    def _posterior(self) -> _Posterior:
+        return self._memo("posterior", self._summarise)
+
+    def _summarise(self) -> _Posterior:
+        return _Posterior(self._grid, self.config)
+
     @property
     def theta(self) -> float:
-        return self._memo("theta", self._theta)
-
-    def _theta(self) -> float:
-        return float(np.dot(self._grid.weights, self._grid.theta))
+        return self._posterior().theta
 
     @property
     def theta_std(self) -> float:
-        return self._memo("theta_std", self._theta_std)
-
-    def _theta_std(self) -> float:
-        g = self._grid
-        mean = float(np.dot(g.weights, g.theta))
-        return math.sqrt(max(float(np.dot(g.weights, (g.theta - mean) ** 2)), 0.0))
+        return self._posterior().theta_std
 
     def class_probabilities(self) -> dict[RoadClass, float]:
-        return self._memo("classes", self._class_probabilities)
-
-    def _class_probabilities(self) -> dict[RoadClass, float]:
-        """Probability of each road class from the best cell of the class (the profile over
-        the nuisances and theta within the class, normalised over the classes). Summing the
-        cells instead would let the class with the most cells that fit (a flat, slippery
-        curve fits a small slip for many slip offsets and stiffnesses) win on volume alone
-        when the data cannot tell the classes apart."""
-        g = self._grid
-        best = g.weights.reshape(g.shape[0], -1).max(axis=1)
-        per_class = {c: float(best[g.classes == c.value].max(initial=0.0)) for c in RoadClass}
-        total = sum(per_class.values()) or 1.0
-        return {c: v / total for c, v in per_class.items()}
+        return self._posterior().probabilities
 
     @property
     def theta_of_class(self) -> float:
         """Posterior mean of theta within the most probable class (what is reported with that
         class, so that mu_s / theta and the class agree)."""
-        return self._memo("theta_of_class", self._theta_of_class)
-
-    def _theta_of_class(self) -> float:
-        g = self._grid
-        marginal = g.theta_marginal()
-        members = g.classes == self.road_class.value
-        mass = float(marginal[members].sum())
-        if mass <= 0.0:
-            return self.theta
-        return float(np.dot(marginal[members], g.theta_axis[members]) / mass)
+        return self._posterior().theta_of_class
 
     @property
     def slip_offset(self) -> float:
@@ -409,12 +578,11 @@ class VehicleEstimator:
 
     @property
     def road_class(self) -> RoadClass:
-        probs = self.class_probabilities()
-        return max(probs, key=lambda c: probs[c])
+        return self._posterior().road_class
 
     @property
     def confidence(self) -> float:
-        return max(self.class_probabilities().values())
+        return self._posterior().confidence
 
     def excited(self, t_s: float) -> bool:
         """Excitation within ``excitation_hold_s`` that supports the class reported now: the
@@ -431,6 +599,9 @@ class VehicleEstimator:
 
     @property
     def model_fits(self) -> bool:
+        return self._memo("model_fits", self._model_fits)
+
+    def _model_fits(self) -> bool:
         nis = self._grid.nis
         if len(nis) < self.config.nis_window // 4:
             return True
@@ -438,43 +609,22 @@ class VehicleEstimator:
 
     @property
     def nis_mean(self) -> float:
+        return self._memo("nis_mean", self._nis_mean)
+
+    def _nis_mean(self) -> float:
         nis = self._grid.nis
         return sum(nis) / len(nis) if nis else 0.0
 
     @property
     def at_limit(self) -> bool:
-        return self._memo("at_limit", self._at_limit)
-
-    def _at_limit(self) -> bool:
         """Theta rests on a limit of the profile's range: the data want it beyond."""
-        g = self._grid
-        w = g.theta_marginal()
-        prior = g.prior.reshape(g.shape[0], -1).sum(axis=1)
-        limit = self.config.edge_mass_max
-        for end in (slice(0, 2), slice(-2, None)):
-            mass = float(w[end].sum())
-            if mass > limit and mass > 3.0 * float(prior[end].sum()):
-                return True
-        return False
+        return self._posterior().at_limit
 
     @property
     def nuisance_at_limit(self) -> bool:
-        return self._memo("nuisance_at_limit", self._nuisance_at_limit)
-
-    def _nuisance_at_limit(self) -> bool:
         """The best explanation of the reported class needs the tyre stiffness or the slip
-        offset at the end of its range: the profile's tyre does not describe this car (or a
-        force or radius is off by more than the ranges allow), so no road class can be
-        claimed from it. The best cell, not the class's marginal: after the random walk of
-        theta the class's cells also carry the nuisances that other classes needed (a dry
-        road with a soft tyre looks like ice with a stiff one at moderate slip)."""
-        g = self._grid
-        n_t, n_d, n_f = g.shape
-        weights = g.weights.reshape(g.shape)
-        members = np.flatnonzero(g.classes == self.road_class.value)
-        block = weights[members]
-        _, d, f = np.unravel_index(int(np.argmax(block)), block.shape)
-        return d in (0, n_d - 1) or f in (0, n_f - 1)
+        offset at the end of its range (:class:`_Posterior`)."""
+        return self._posterior().nuisance_at_limit
 
     # ------------------------------------------------------------------ step
     def step(self, t_s: float, wheels: dict[Wheel, float], inputs: VehicleInputs) -> None:
@@ -519,10 +669,11 @@ class VehicleEstimator:
         self._brake_state(t_s, total_force, inputs)
         share = self._force_shares(total_force)
         a_true = self.accel_est_m_s2
-        for wheel in Wheel:
+        for wheel in _WHEELS:
             readout = self.wheels[wheel]
             load = max(
-                profile.normal_load_n_at(wheel, a_true), 0.2 * profile.static_normal_load_n(wheel)
+                profile.normal_load_n_at(wheel, a_true),
+                0.2 * profile.static_normal_load_n(wheel),
             )
             readout.force_n = share[wheel]
             readout.mu = share[wheel] / load
@@ -697,10 +848,10 @@ class VehicleEstimator:
             self._last_braking_s = t_s
 
     def _force_shares(self, force: float) -> dict[Wheel, float]:
-        shares = dict.fromkeys(Wheel, 0.0)
+        shares = dict.fromkeys(_WHEELS, 0.0)
         if self.braking:
             front = self.config.brake_front_share
-            for w in Wheel:
+            for w in _WHEELS:
                 shares[w] = force * (front if w.axle.value == "front" else 1 - front) / 2.0
             return shares
         driven = self.driven_wheels
@@ -728,7 +879,8 @@ class VehicleEstimator:
             old = self.radius_ratio[wheel]
             self.radius_ratio[wheel] = old + alpha * (ratio - old)
             self.radius_var[wheel] = max(
-                (1 - alpha) * self.radius_var[wheel] + alpha * alpha * (ratio - old) ** 2, 1e-7
+                (1 - alpha) * self.radius_var[wheel] + alpha * alpha * (ratio - old) ** 2,
+                1e-7,
             )
         self.calibrated_s += dt
 
@@ -797,7 +949,6 @@ class VehicleEstimator:
         # (the zero crossing of mu(slip)), without which a saturated slippery curve shifted by
         # the offset explains a braking as well as a dry road does
         mu_meas = sum(self.wheels[w].mu for w in axle) / len(axle)
-        tyre = self.profile.tyre
         v = self.v_m_s
         v_w_now = sum(self.radius_ratio[w] * wheels[w] for w in axle) / len(axle)
         # The wheel-speed noise is white from frame to frame while the true slip and force are
@@ -839,27 +990,17 @@ class VehicleEstimator:
         v_w = v_w_now
         v_r_meas = sm[0] * abs(v_w)
         mu_meas = sm[1]
-        # the slip offset delta is part of the measured slip: true v_r = v_r,meas - delta |v_w|
-        v_r = v_r_meas - grid.delta * abs(v_w)
-        a = np.sqrt(v_r * v_r + tyre.abs_eps_m_s**2)
-        g = tyre.mu_c + (tyre.mu_s - tyre.mu_c) * np.exp(-np.sqrt(a / tyre.v_s))
-        # the stiffness nuisance f scales the slope sigma0 L / kappa at zero slip, not the peak
-        bristle = tyre.kappa * abs(v_w) / (tyre.L * grid.fscale)
-        denom = grid.theta * (tyre.sigma0 * a / g) + bristle
-        mu_pred = tyre.sigma0 * v_r / denom + tyre.sigma2 * v_r
-        dmu = tyre.sigma0 * bristle / (denom * denom)  # d mu / d v_r at fixed v_w
         # Only the white part of the slip noise enters R: the speed estimate's own error is
         # slow (seconds), a bias of v_r like the radius residual, and is the slip-offset
         # nuisance's to explain; counted per frame its variance (larger for the steep curve of
         # a dry road) would tilt every frame towards the flat curves of a slippery one
         var_vr = cfg.wheel_noise_var / len(axle) * alpha / (2.0 - alpha)
-        r = cfg.mu_noise_std**2 + dmu * dmu * var_vr
-        resid = mu_meas - mu_pred
-        r = cfg.mu_noise_std**2 + dmu**2 * var_vr
         # No -log(r)/2 term: r differs across the grid only through the slip noise, and that
         # normaliser is the errors-in-variables tilt again (a steep curve's wider predictive
         # costs it a little in every frame); with the slip averaged it is not information
-        loglik = -0.5 * resid * resid / r
+        loglik, mu_pred, r = grid.likelihood(
+            v_r_meas, v_w, mu_meas, var_vr, self.profile.tyre, cfg.mu_noise_std**2
+        )
         w = grid.weights
         if self._surface_changed(loglik, dt):
             # a change point: theta starts over from its prior (the nuisances are the car's and
@@ -868,18 +1009,19 @@ class VehicleEstimator:
             self.last_excited_s = None
             self.excited_class = None
         # windowed NIS of the posterior predictive: does the model fit the data at all?
-        mean = float(np.dot(w, mu_pred))
-        spread = float(np.dot(w, (mu_pred - mean) ** 2))
-        grid.nis.append((mu_meas - mean) ** 2 / (float(np.dot(w, r)) + spread))
+        mu_flat = mu_pred.ravel()
+        mean = float(np.dot(w, mu_flat))
+        deviation = np.subtract(mu_flat, mean, out=grid._work.ravel())
+        spread = float(np.dot(w, np.square(deviation, out=deviation)))
+        grid.nis.append((mu_meas - mean) ** 2 / (float(np.dot(w, r.ravel())) + spread))
         if len(grid.nis) > cfg.nis_window:
             del grid.nis[0]
         for wheel in axle:
             self.wheels[wheel].used = True
         # excitation: this frame alone tells some road classes apart, i.e. the best fit within
         # one class is worse than within another by ``excitation_nats`` (nuisances included)
-        per_cell = loglik.reshape(grid.shape[0], -1).max(axis=1)
-        per_class = [float(per_cell[grid.classes == c.value].max(initial=-np.inf))
-                     for c in RoadClass]  # fmt: skip
+        per_cell: list[float] = loglik.max(axis=1).tolist()
+        per_class = [max(per_cell[rows], default=-math.inf) for _, rows in grid.class_rows]
         finite = [x for x in per_class if x > -np.inf]
         if finite and max(finite) - min(finite) > cfg.excitation_nats:
             self.last_excited_s = self.t_s
@@ -887,16 +1029,11 @@ class VehicleEstimator:
         # oscillation, model error): at most one independent sample per ``correlation_s``, so
         # a frame's likelihood counts with weight dt / correlation_s (tempering); else a tiny
         # model error repeated at 80 Hz would become certainty
-        weight = alpha
-        post = np.log(np.maximum(w, 1e-300)) + weight * loglik
         # Model-free bound: the tyres have just transmitted |F| / (m g) on average, so the road
         # gives at least that (less the accelerometer noise): no lower mu_max is possible
         used = abs(self.force_n) / (self.profile.mass_kg * GRAVITY_M_S2) - cfg.mu_proof_margin
-        if used > 0:
-            post = np.where(self.profile.tyre.mu_s / grid.theta < used, post - 20.0, post)
-        post -= post.max()
-        new = np.exp(post)
-        grid.weights = new / new.sum()
+        ruled_out = self.profile.tyre.mu_s / grid.theta_axis < used if used > 0 else None
+        grid.weights = grid.posterior(w, loglik, alpha, ruled_out)
         self._memo_values = {}
         if self.last_excited_s == self.t_s:
             self.excited_class = self.road_class
