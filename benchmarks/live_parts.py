@@ -6,12 +6,15 @@ scheduler's wait, the sleep's own system time included), the bus's receive and s
 (python-can's; on the virtual bus its queue and its deep copy for each peer), the link around
 them, the input gate (``core.on_frame``), the core's tick (estimator, estimate, encoding), the
 status file (once a second) and the rest of the loop (watchdog, clock reads, the loop's own
-statements and, since timing is not free, the timer calls' own cost). Used by
+statements and, since timing is not free, the timer calls' own cost); and, within those, the
+cyclic garbage collector's runs in the loop thread. Used by
 ``benchmarks/vehicle_bench.py`` for one extra run beside the untimed ones.
 """
 
 from __future__ import annotations
 
+import gc
+import threading
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -38,6 +41,9 @@ class PartTimes:
     ticks: int = 0
     frames_in: int = 0
     frames_out: int = 0
+    #: the cyclic collector's runs in the loop thread (inside the parts above): count, CPU s
+    gc_collections: int = 0
+    gc_cpu_s: float = 0.0
 
     def add(self, part: str, seconds: float) -> None:
         self.cpu_s[part] += seconds
@@ -76,8 +82,24 @@ class PartTimedDaemon(GatewayDaemon):
         self.parts = PartTimes()
 
     def run(self) -> int:
-        with _timed_waits(self):
-            return super().run()
+        started: list[float] = []
+
+        def collecting(phase: str, info: dict[str, int]) -> None:
+            if threading.get_ident() != loop_thread:
+                return
+            if phase == "start":
+                started.append(time.thread_time())
+            elif started:
+                self.parts.gc_collections += 1
+                self.parts.gc_cpu_s += time.thread_time() - started.pop()
+
+        loop_thread = threading.get_ident()
+        gc.callbacks.append(collecting)
+        try:
+            with _timed_waits(self):
+                return super().run()
+        finally:
+            gc.callbacks.remove(collecting)
 
     def _tick(self, t_s: float) -> None:
         link, core, parts = self.link, self.core, self.parts
@@ -120,6 +142,8 @@ class PartTimedDaemon(GatewayDaemon):
         cpu["rest"] = loop_cpu_s - sum(v for k, v in cpu.items() if k != "rest")
         ticks = max(self.parts.ticks, 1)
         return {
+            "gc_collections": self.parts.gc_collections,
+            "gc_share_of_one_core": self.parts.gc_cpu_s / wall_s,
             "ticks": self.parts.ticks,
             "frames_in": self.parts.frames_in,
             "frames_out": self.parts.frames_out,
@@ -146,3 +170,42 @@ def _timed_waits(daemon: PartTimedDaemon) -> Iterator[None]:
         yield
     finally:
         daemon_module.DeadlineScheduler = original  # type: ignore[misc]
+
+
+def main(argv: list[str] | None = None) -> int:
+    """One vehicle-mode live run with its parts timed (``benchmarks/vehicle_bench.py``'s), printed::
+
+    .venv/bin/python benchmarks/live_parts.py [--seconds 10] [--no-freeze]
+
+    ``--no-freeze``: without the daemon's start-up ``gc.freeze`` (what the collector then costs
+    the loop thread)."""
+    import argparse
+    import json
+    import logging
+
+    from benchmarks import vehicle_bench
+
+    parser = argparse.ArgumentParser(description="the live gateway's loop by part")
+    parser.add_argument("--seconds", type=float, default=10.0)
+    parser.add_argument("--no-freeze", action="store_true")
+    args = parser.parse_args(argv)
+    logging.disable(logging.WARNING)  # the scenario's rate-limited input warnings
+    log = vehicle_bench.OUT_DIR / "car_hil.log"
+    vehicle_bench.OUT_DIR.mkdir(parents=True, exist_ok=True)
+    vehicle_bench.ecu_log("car_hil", log)
+    frames = vehicle_bench._input_frames(log)
+    frames = [m for m in frames if m.timestamp - frames[0].timestamp < args.seconds]
+    if args.no_freeze:
+        daemon_module._freeze_startup_objects = lambda: None  # type: ignore[assignment]
+    result = vehicle_bench.live_once(frames, 100.0, "parts-cli", parts=True)
+    print(json.dumps({k: result[k] for k in ("cpu_share_of_one_core", "lateness_us", "parts")},
+                     indent=1))  # fmt: skip
+    return 0
+
+
+if __name__ == "__main__":
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+    sys.exit(main())

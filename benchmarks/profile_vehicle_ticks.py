@@ -1,0 +1,72 @@
+"""What a vehicle-mode tick costs in a tight loop and after a sleep, on this machine.
+
+The vehicle core (RAV4 map, compact SUV) runs the ``car_hil`` scenario's input frames (the log of
+``benchmarks/vehicle_bench.py``, made if missing) at 100 ticks per second of log: the gate
+(``on_frame`` for the frames up to the tick) and the core's ``tick`` timed on the thread's CPU
+clock, first back to back, then with a sleep before each tick as the live loop has (no bus, no
+daemon). The difference is what a tick pays for starting cold (caches and TLBs refilled after
+the thread slept while other work ran) rather than for its own instructions
+(docs/performance.md, "Live, vehicle mode")::
+
+    .venv/bin/python benchmarks/profile_vehicle_ticks.py [--sleep-ms 10 1 0.1]
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from benchmarks.common import OUT_DIR  # noqa: E402
+from benchmarks.vehicle_bench import _input_frames, ecu_log, vehicle_config  # noqa: E402
+from roadest_can.gateway.assembly import build_core  # noqa: E402
+
+TICK_S = 0.01
+
+
+def per_tick_us(sleep_s: float) -> tuple[float, float]:
+    """(gate, core) CPU µs a tick over the whole log, sleeping ``sleep_s`` before each tick."""
+    log = OUT_DIR / "car_hil.log"
+    if not log.exists():
+        OUT_DIR.mkdir(parents=True, exist_ok=True)
+        ecu_log("car_hil", log)
+    frames = _input_frames(log)
+    core = build_core(vehicle_config(100.0))
+    gate_s = core_s = 0.0
+    ticks = k = 0
+    t = frames[0].timestamp
+    while t < frames[-1].timestamp:
+        t += TICK_S
+        if sleep_s:
+            time.sleep(sleep_s)
+        t0 = time.thread_time()
+        while k < len(frames) and frames[k].timestamp <= t:
+            core.on_frame(frames[k])
+            k += 1
+        t1 = time.thread_time()
+        core.tick(t)
+        t2 = time.thread_time()
+        gate_s += t1 - t0
+        core_s += t2 - t1
+        ticks += 1
+    return 1e6 * gate_s / ticks, 1e6 * core_s / ticks
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sleep-ms", type=float, nargs="*", default=[10.0, 1.0, 0.1])
+    args = parser.parse_args(argv)
+    logging.disable(logging.WARNING)  # the scenario's rate-limited input warnings
+    for sleep_ms in [0.0, *args.sleep_ms]:
+        gate_us, core_us = per_tick_us(sleep_ms * 1e-3)
+        label = "back to back" if sleep_ms == 0 else f"after a {sleep_ms:g} ms sleep"
+        print(f"{label:>24}: gate {gate_us:6.1f} µs a tick, core tick {core_us:6.1f} µs")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
