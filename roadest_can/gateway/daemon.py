@@ -94,7 +94,7 @@ class GatewayDaemon:
     # -- main loop ------------------------------------------------------------------------------
     def run(self) -> int:
         config = self.config
-        _freeze_startup_objects()  # before the bus opens: its frames do not wait for it
+        _freeze_startup_objects()  # the start-up objects, before the loop allocates any
         started = time.monotonic()  # --duration counts from here: waiting for the bus is run time
         self.link = BusLink(config.bus, self.core.gate.can_filters())
         self.link.start()
@@ -225,7 +225,7 @@ class GatewayDaemon:
             self.link.start()
         if self.scheduler is not None and new.loop.rate_hz != 1.0 / self.scheduler.period_s:
             self.scheduler = DeadlineScheduler(1.0 / new.loop.rate_hz)
-        _freeze_startup_objects()
+        _freeze_startup_objects(collect=True)
         log.info("config reloaded from %s", self.config_path)
         self.notifier.ready("config reloaded")
         return True
@@ -291,15 +291,18 @@ class GatewayDaemon:
         return " ".join(parts)
 
 
-def _freeze_startup_objects() -> None:
-    """Collect once, then move every object alive (the DBC, the config, numpy, the estimator's
-    tables) into the collector's permanent generation (``gc.freeze``): the loop's full
+def _freeze_startup_objects(collect: bool = False) -> None:
+    """Move every object alive (the DBC, the config, numpy, the estimator's tables) into the
+    collector's permanent generation (``gc.freeze``, which costs nothing): the loop's full
     collections then traverse only what it allocated since, instead of stalling a tick for tens
     of milliseconds over the start-up's tens of thousands of objects (issue 16, item 7:
-    ``benchmarks/vehicle_bench.py``). After a reload, the objects of the replaced config, now
-    garbage, are released by the collection first."""
-    gc.unfreeze()
-    gc.collect()
+    ``benchmarks/live_parts.py --no-freeze``). At start-up nothing is collected first (the
+    daemon's start leaves no cyclic garbage, and a collection in a large process could take
+    seconds); after a reload (``collect``) the frozen objects are thawed and collected once, so
+    that the replaced config's cycles are released."""
+    if collect:
+        gc.unfreeze()
+        gc.collect()
     gc.freeze()
 
 
