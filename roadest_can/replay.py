@@ -246,12 +246,12 @@ def _run(
     # A core that can say until when its ticks do nothing (the vehicle core: samples are applied
     # at their own timestamps, whichever tick applies them) has those ticks left out: a tick is
     # run only from half a period before its next output's deadline (the core's own check
-    # decides there), and the last tick left out is run before a frame stamped earlier than
-    # the newest (so samples are applied in the batches they would have been). The one-wheel
-    # core predicts in every tick: all of its ticks run.
+    # decides there), and where ticks were left out the core is told (close_batch) so that it
+    # sorts the samples of each tick apart, as the ticks would have (frames out of order). The
+    # one-wheel core predicts in every tick: all of its ticks run.
     quiet_until: Callable[[], float] | None = getattr(core, "quiet_until", None)
+    close_batch: Callable[[], None] | None = getattr(core, "close_batch", None)
     quiet_margin_s = 0.5 * period
-    skipped_tick = -math.inf  # the last tick left out since the last tick run (-inf: none)
     frames_in = 0
     bad_timestamps = steps_back = gaps = segments = first_bad_line = 0
     longest_gap_s = covered_s = 0.0
@@ -271,7 +271,6 @@ def _run(
                 continue
             if segments:  # a discontinuity: end this segment as the log's end would
                 run_tick(t0 + k * period)
-                skipped_tick = -math.inf
                 covered_s += t_newest - t0
                 if t > high:
                     gaps += 1
@@ -286,23 +285,23 @@ def _run(
         elif t > t_newest:
             t_newest = t
             low, high = t - tolerance_s, t + max_gap_s
-        elif t < t_newest and skipped_tick > -math.inf:
-            run_tick(skipped_tick)  # out of order: the samples before it in their own batch
-            skipped_tick = -math.inf
-        if quiet_until is None:
+        if quiet_until is None or close_batch is None:
             while (tick := t0 + k * period) < t:
                 run_tick(tick)
                 k += 1
         else:
             quiet_s = quiet_until() - quiet_margin_s
+            skipped = False
             while (tick := t0 + k * period) < t:
                 if tick < quiet_s:
-                    skipped_tick = tick
+                    skipped = True
                 else:
                     run_tick(tick)
-                    skipped_tick = -math.inf
+                    skipped = False
                     quiet_s = quiet_until() - quiet_margin_s
                 k += 1
+            if skipped:
+                close_batch()
         if merge:
             out.write(frame)
         core.on_frame(frame)

@@ -93,6 +93,8 @@ class VehicleCore:
         self.outputs = outputs
         self.encoder = encoder or Encoder()
         self._pending: list[VehicleSample] = []
+        #: ends of the batches of _pending that ticks left out would have applied apart
+        self._batch_ends: list[int] = []
         self._inputs = VehicleInputs()
         self._input_t: dict[str, float] = {}
         self._wheel_seen: dict[Wheel, float] = {}
@@ -138,6 +140,7 @@ class VehicleCore:
         posterior and the radius calibration stay), the inputs count as never seen, and the
         output schedules start again at the next tick. Counters and the held theta stay."""
         self._pending = []
+        self._batch_ends = []
         self._input_t = {}
         self._wheel_seen = {}
         self._last_tick_s = None
@@ -176,8 +179,9 @@ class VehicleCore:
         pending = self._pending
         if pending:
             self._pending = []
+            ends, self._batch_ends = self._batch_ends, []
             if any(pending[k].t_s < pending[k - 1].t_s for k in range(1, len(pending))):
-                pending.sort(key=lambda s: s.t_s)
+                pending = _sorted_batches(pending, ends)
             for sample in pending:
                 self._apply(sample)
             self._count_estimator_rejections(t_s)
@@ -224,6 +228,13 @@ class VehicleCore:
             first + self.estimates._index * self.estimates.period_s,
             second + self.status_frames._index * self.status_frames.period_s,
         )
+
+    def close_batch(self) -> None:
+        """Ticks were left out here (replay, :meth:`quiet_until`): the samples so far are one
+        tick's, sorted apart from the later ones as that tick would have."""
+        n = len(self._pending)
+        if n and (not self._batch_ends or self._batch_ends[-1] != n):
+            self._batch_ends.append(n)
 
     def csv_extra(self) -> list[str]:
         c = self.last_condition
@@ -396,3 +407,17 @@ def _before(t_s: float, schedule: OutputSchedule) -> bool:
     if anchor is None or t_s < schedule._last_tick_s:
         return False
     return t_s - (anchor + schedule._index * schedule.period_s) + DUE_TOLERANCE_S < 0.0
+
+
+def _sorted_batches(pending: list[VehicleSample], ends: list[int]) -> list[VehicleSample]:
+    """``pending`` in time order within each batch (``ends``: where the batches before the last
+    end), the batches in their order: what one tick per batch would have applied."""
+    out: list[VehicleSample] = []
+    start = 0
+    for end in [*ends, len(pending)]:
+        batch = pending[start:end]
+        if any(batch[k].t_s < batch[k - 1].t_s for k in range(1, len(batch))):
+            batch.sort(key=lambda s: s.t_s)
+        out += batch
+        start = end
+    return out

@@ -391,6 +391,8 @@ class _Posterior:
     every output tick asks for them) from theta's marginal and each theta row's best cell."""
 
     def __init__(self, grid: _ThetaGrid, cfg: VehicleEkfConfig) -> None:
+        #: the posterior these read-outs are of (never changed in place: a new array each time)
+        self.weights = grid.weights
         n_t = grid.shape[0]
         w = grid.weights.reshape(n_t, -1)
         marginal: list[float] = w.sum(axis=1).tolist()
@@ -504,6 +506,7 @@ class VehicleEstimator:
         #: wheels whose speed failed the chi-square gate in the last step
         self.rejected_wheels: list[Wheel] = []
         self._memo_values: dict[str, Any] = {}
+        self._post: _Posterior | None = None
         grid = self._grid
         grid.weights = grid.prior.copy()
         grid.nis.clear()
@@ -547,10 +550,13 @@ class VehicleEstimator:
         return cast(_T, memo[key])
 
     def _posterior(self) -> _Posterior:
-        return self._memo("posterior", self._summarise)
-
-    def _summarise(self) -> _Posterior:
-        return _Posterior(self._grid, self.config)
+        """The read-outs of the present posterior (kept, like :meth:`_memo`, while the weights
+        are the same array; an attribute rather than the memo: every output tick asks 8 times)."""
+        post = self._post
+        weights = self._grid.weights
+        if post is None or post.weights is not weights:
+            post = self._post = _Posterior(self._grid, self.config)
+        return post
 
     @property
     def theta(self) -> float:
