@@ -41,9 +41,12 @@ rolling_resistance: 0.010
 # not say which it is, see data/rav4_2019/SOURCE.md).
 driven_axle: front
 
-# mu_max = mu_s / theta: theta 0.8 is a peak friction of 1.25 (a grippy dry road), 10 is 0.10
-# (wet ice). Outside this range theta is not physical and is clamped.
-theta_range: [0.8, 10.0]
+# mu_max = mu_s / theta: theta 0.8 is a peak friction of 1.25 (a grippy dry road), 20 is 0.05
+# (wet, polished ice: the ice band is 0.05-0.2, roadest_can/vehicle/road_class.py). Outside this
+# range theta is not physical and is clamped. (It ended at 10, mu_max 0.10: an ice road of 0.10,
+# the middle of the band, then rested on the limit and was never OK, DEGRADED instead:
+# scripts/foreign_car_check.py.)
+theta_range: [0.8, 20.0]
 
 # LuGre tyre per unit normal load (eq. (3)-(6), names as configs/vehicle.yaml). A modelling
 # choice: the paper's Table 1 tyre has a slip stiffness sigma0 L / kappa = 9 per unit slip, a

@@ -77,8 +77,9 @@ class VehicleEkfConfig:
     #: this for this long is a stuck brake signal
     stuck_accel_m_s2: float = 0.5
     stuck_after_s: float = 1.0
-    #: theta grid size (log-spaced over the profile's theta_range)
-    grid_points: int = 40
+    #: theta grid size (log-spaced over the profile's theta_range; 48 over compact_suv's 0.8-20
+    #: are 7.1 % apart, about the 6.7 % of the former 40 over 0.8-10)
+    grid_points: int = 48
     #: 1/s, mixing rate of the theta posterior with its prior (random walk of theta)
     theta_mix_per_s: float = 0.2
     #: 1/s, mixing rate of the nuisances (tyre stiffness, slip offset: the car, not the road)
@@ -108,8 +109,11 @@ class VehicleEkfConfig:
     change_nats: float = 2.0
     change_window_s: float = 0.25
     #: share of change_nats above which a change is suspected: no class is claimed (the
-    #: excitation seen before supports none) until the evidence decays or a change is declared
-    change_suspect_share: float = 0.5
+    #: excitation seen before supports none) until the evidence decays or a change is declared.
+    #: 0.15 (0.3 nats): leaving an ice patch under light traction the updates add 0.03-0.2
+    #: nats each (near zero slip every class predicts the same force); at 0.5 the hold kept
+    #: ICE with OK on the dry road 0.63 s on the foreign car, 0.04 s on car_ice_patch
+    change_suspect_share: float = 0.15
     #: s: frames that have left the averages but agree with each other for this long are a
     #: new steady state (a step of slip at a surface change), the averages restart from them
     step_restart_s: float = 0.05
@@ -126,6 +130,9 @@ class VehicleEkfConfig:
     #: slip (ratio) at which a calibration sample counts half: the prediction's error scale
     calib_slip_half: float = 0.001
     calib_min_speed_m_s: float = 5.0
+    #: a calibration sample whose ratio is further than this (plus 4 std of the ratio and of
+    #: the wheel noise) from the present ratio is a slipping wheel, not a radius: not used
+    calib_outlier: float = 0.003
     #: s, time constant of the radius-ratio averages
     calib_tau_s: float = 20.0
     #: class probability needed for status OK
@@ -538,8 +545,14 @@ class VehicleEstimator:
         gentle = all(abs(r.mu) < cfg.calib_max_mu for r in self.wheels.values())
         if not self.braking and gentle and v > cfg.calib_min_speed_m_s and dt > 0:
             self._calibrate(wheels, dt)
-        # ---- theta
-        if v >= cfg.min_speed_m_s:
+        # ---- theta: not while every reference wheel fails the speed gate outside a braking
+        # (the speed, and with it every slip, is in doubt until the relock: after an ABS
+        # braking on the foreign car the accelerometer's scale error had carried v 1-3 % off,
+        # and the driven wheels' apparent slip at small force read as ICE with OK on a wet
+        # road; in a braking the slips are large and the updates stay: ice is found there)
+        doubt = not self.braking and bool(present)
+        doubt = doubt and all(w in self.rejected_wheels for w in present)
+        if v >= cfg.min_speed_m_s and not doubt:
             self._update_theta(wheels, dt)
 
     # ------------------------------------------------------------------ parts
@@ -722,8 +735,17 @@ class VehicleEstimator:
         for wheel, speed in wheels.items():
             s_pred = self.wheels[wheel].mu / self.c0
             ratio = ref_speed * (1.0 + s_pred) / speed
-            alpha = base / (1.0 + (s_pred / cfg.calib_slip_half) ** 2)
             old = self.radius_ratio[wheel]
+            # a sample far from the present ratio is a wheel slipping beyond the small-slip
+            # prediction (traction control on ice at mu 0.1: 5-15 %), not a radius: on the
+            # foreign car's ice patch such samples drew the front ratios 0.35 % low, and the
+            # dry road after it read as negative slip under traction (ICE kept with OK)
+            limit = cfg.calib_outlier + 4.0 * (
+                math.sqrt(self.radius_var[wheel]) + math.sqrt(cfg.wheel_noise_var) / speed
+            )
+            if abs(ratio - old) > limit:
+                continue
+            alpha = base / (1.0 + (s_pred / cfg.calib_slip_half) ** 2)
             self.radius_ratio[wheel] = old + alpha * (ratio - old)
             self.radius_var[wheel] = max(
                 (1 - alpha) * self.radius_var[wheel] + alpha * alpha * (ratio - old) ** 2, 1e-7
