@@ -9,22 +9,22 @@ from pathlib import Path
 import cantools
 import pytest
 
-from foreign_car.bus import RAV4_DBC, road_class, toyota_checksum
+from foreign_car.bus import RAV4_DBC, ROADEST_DBC, road_class, toyota_checksum
 from foreign_car.car import Cycle, Phase
 from foreign_car.check import run_case, simulate
 from foreign_car.tyre import TYRE_SETS
 from roadest_can.protocol.checksum import make_checksum
 from roadest_can.vehicle import road_class as project_classes
 
-#: dry braking, then 140 m of ice from 150 m: an ABS braking and traction control on it, and a
-#: gentle cruise that leaves the ice more than the excitation hold (2 s) after the last
-#: excitation, then dry road
+#: dry braking, then 125 m of ice from 150 m: an ABS braking and traction control on it, then
+#: a coast that leaves the ice more than the excitation hold (2 s) after the last excitation
+#: (a change of road that no excitation shows cannot be seen: docs/vehicle.md), then dry road
 ICE_SHORT = Cycle(
     "ice_short", 16.0,
     (Phase("cruise", 17.0, 5.0), Phase("brake", 2.5, 1.5), Phase("cruise", 16.0, 3.0),
      Phase("brake", 3.0, 2.0), Phase("cruise", 14.0, 2.0), Phase("accel", 2.0, 2.5),
-     Phase("cruise", 15.0, 6.0)),
-    road=((0.0, "dry"), (150.0, "ice"), (290.0, "dry")),
+     Phase("coast", 0.0, 4.5), Phase("cruise", 15.0, 3.0)),
+    road=((0.0, "dry"), (150.0, "ice"), (275.0, "dry")),
 )  # fmt: skip
 
 
@@ -57,8 +57,9 @@ def test_toyota_checksums_agree_with_the_gateway() -> None:
 
 @pytest.mark.slow
 def test_the_estimator_is_honest_on_the_foreign_ice_patch(tmp_path: Path) -> None:
-    """Seeded: the ice is found with status OK within 3 s of the first excitation on it, and
-    no OK claim is ever two classes off, a low-friction class on dry road, or DRY on the ice."""
+    """Seeded: the ice is found with status OK within 3 s of the first excitation on it and
+    kept, and no OK claim is ever two classes off, a low-friction class on dry road, or DRY on
+    the ice; the frames pass the gateway's checks (no frame rejected for format or checksum)."""
     result = run_case(ICE_SHORT, TYRE_SETS["slope"], 5, tmp_path, with_project_score=False)
     assert result["true_class_s"]["ICE"] > 5.0  # the drive does reach the ice
     assert result["excited_s"] > 2.0
@@ -67,5 +68,16 @@ def test_the_estimator_is_honest_on_the_foreign_ice_patch(tmp_path: Path) -> Non
     assert result["dry_on_low_ok_s"] == 0.0
     (detect,) = result["detect_s"]
     assert detect is not None and detect <= 3.0
-    assert result["right_ok_s"] > 1.0  # ICE claimed with OK, not just a short blip
+    # ICE claimed with OK for at least half the time on the ice, not a blip (before the theta
+    # range reached mu_max 0.05 the ice rested on its limit and was OK 4.5 of its 9.3 s)
+    assert result["right_ok_s"] >= 0.5 * result["true_class_s"]["ICE"]
     assert result["v_rel_rms"] < 0.02
+    roadest = cantools.database.load_file(str(ROADEST_DBC))
+    status = roadest.get_message_by_name("EstimatorStatus")
+    last = None
+    for line in (tmp_path / "ice_short_est.log").read_text().splitlines():
+        ident, data = line.split()[2].split("#")
+        if int(ident, 16) == status.frame_id:
+            last = status.decode(bytes.fromhex(data))
+    assert last is not None
+    assert last["rejected_format"] == 0 and last["rejected_e2e"] == 0
