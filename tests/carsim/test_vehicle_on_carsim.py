@@ -134,13 +134,16 @@ ICE_EXIT = {
 def test_leaving_an_ice_patch_is_never_ok_with_ice_on_dry_road() -> None:
     # the slip and force averages lagged the step of the exit by 0.6 s, the grid waited and
     # the excitation hold of the braking on ice kept ICE with status OK on the dry road
-    # (0.52 s); now the averages restart at the step and the change-point test restarts theta
+    # (0.52 s); now the averages restart at the step and the change-point test withdraws the
+    # claim (with compact_suv's theta range to 20 its CUSUM peaks at 1.95 nats here: the
+    # change is suspected, from 0.3 nats, not declared; docs/estimators.md)
     result = run(**ICE_EXIT)
     on_ice_ok = [t for t, got, want in ok_classes(result) if want == ICE and got == ICE]
     assert on_ice_ok  # the ABS braking on the ice told ICE
     assert all(abs(got - want) <= 1 for _, got, want in ok_classes(result))
     assert result.score.false_low_friction_s == 0.0
-    assert result.core is not None and result.core.estimator.counters.surface_changes >= 1
+    exit_s = min(t for t, _, _, want in result.trace if t > on_ice_ok[0] and want != ICE)
+    assert not [t for t, got, _ in ok_classes(result) if t >= exit_s and got == ICE]
 
 
 def test_mass_errors_keep_the_class_within_one_step_while_ok() -> None:
