@@ -119,7 +119,10 @@ def run_once(
                                   status_file=str(OUT_DIR / f"live-status-{tag}.json")),
     )  # fmt: skip
     listener = can.Bus(interface="virtual", channel=channel) if listen else None
-    daemon = GatewayDaemon(config, max_runtime_s=duration_s + 1.0)
+    # stopped by stop_requested below once measured; max_runtime_s only ends a run whose
+    # sender died. It must outlast a starved sender (a loaded host stretches its 1 kHz
+    # pacing), or the loop thread ends before its CPU clock is read
+    daemon = GatewayDaemon(config, max_runtime_s=10.0 * duration_s + 30.0)
     loop = threading.Thread(target=daemon.run, name="gateway-loop", daemon=True)
     loop.start()
     deadline = time.monotonic() + 5.0
