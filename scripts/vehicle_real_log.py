@@ -71,11 +71,16 @@ def main(argv: list[str] | None = None) -> int:
     wt, wm = wheel_means(args.log)
     idx = np.searchsorted(wt, t, side="right") - 1
     fresh = (idx >= 0) & (t - wt[np.clip(idx, 0, None)] < 0.020) & (wm[np.clip(idx, 0, None)] > 1.0)
-    rel = (v_est[fresh] - wm[idx[fresh]]) / wm[idx[fresh]]
-    rms = float(np.sqrt(np.mean(rel**2)))
     print(f"estimates {len(rows)}, all finite: {finite}")
-    print(f"v_est vs mean wheel speed (> 1 m/s, frame < 20 ms old, {fresh.sum()} estimates): "
-          f"RMS relative {rms * 100:.3f} %, max {np.max(np.abs(rel)) * 100:.3f} %")  # fmt: skip
+    if fresh.any():
+        rel = (v_est[fresh] - wm[idx[fresh]]) / wm[idx[fresh]]
+        rms = float(np.sqrt(np.mean(rel**2)))
+        print(f"v_est vs mean wheel speed (> 1 m/s, frame < 20 ms old, {fresh.sum()} estimates): "
+              f"RMS relative {rms * 100:.3f} %, max {np.max(np.abs(rel)) * 100:.3f} %")  # fmt: skip
+    else:  # a parked car: no relative error to take; the absolute one instead
+        print(f"v_est vs mean wheel speed: no estimate with the wheels above 1 m/s; "
+              f"largest |v_est| {np.max(np.abs(v_est)):.3f} m/s, largest wheel mean "
+              f"{np.max(np.abs(wm)) if len(wm) else 0.0:.3f} m/s")  # fmt: skip
     total = len(status)
     for name in ("OK", "CONVERGING", "LOW_EXCITATION", "DEGRADED", "SENSOR_TIMEOUT", "FAULT"):
         n = status.count(name)

@@ -49,3 +49,28 @@ def test_real_log(tmp_path: Path) -> None:
             rel.append((float(r["v_est_m_s"]) - mean) / mean)
     assert len(rel) > 2000
     assert math.sqrt(sum(x * x for x in rel) / len(rel)) < 0.01
+
+
+PARKED = data_root() / "data" / "rav4_2019" / "2020-03-02-12-54-30_rav4_2019_parked.candump.log"
+
+
+def test_second_recording_of_a_parked_car(tmp_path: Path) -> None:
+    """The same car, another day, standing still for 29 s (every wheel speed 0 km/h): no
+    excitation at all, so never OK, theta held at its prior, v_est at rest, nothing rejected."""
+    config = apply_vehicle_flags(load_gateway_config(), "compact_suv", str(MAP))
+    report = replay(PARKED, tmp_path / "out.log", config, csv_path=tmp_path / "est.csv")
+    assert report.accepted > 4000 and not any(report.rejected.values())
+    with (tmp_path / "est.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) > 2500
+    text = ("status", "road_class", "degraded")
+    assert all(math.isfinite(float(x)) for r in rows for k, x in r.items() if k not in text)
+    # LOW_EXCITATION throughout, once every input has arrived (the first estimate comes before
+    # the first KINEMATICS frame: DEGRADED, "accel_x stale")
+    t0 = float(rows[0]["t_s"])
+    settled = [r for r in rows if float(r["t_s"]) - t0 > 0.1]
+    assert {r["status"] for r in settled} == {"LOW_EXCITATION"}
+    assert all(r["status"] != "OK" for r in rows)
+    # the accelerometer's bias must not integrate into a speed: 0.01 m/s is 0.036 km/h, below
+    # the wheel speed's 0.01 km/h step times the four wheels' spread at rest
+    assert max(abs(float(r["v_est_m_s"])) for r in rows) < 0.01
