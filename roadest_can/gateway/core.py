@@ -16,7 +16,9 @@ timeout and ``OutputConfig.outage_s``: frames dropped, a CRC burst) the filter's
 predicted without that input: the estimator holds theta while the returning measurements pull
 them back (:meth:`GatewayCore._after_outage`), and until theta is observable again and its
 standard deviation under ``converged_theta_std`` the status is CONVERGING and the published theta
-is the one of before the outage, so a restart never shows as a swing of an "OK" theta. After a
+is the one of before the outage, so a restart never shows as a swing of an "OK" theta. That end
+is decided after each wheel-speed update, on the filter's own state, so a live loop that ticks late
+or skips cycles publishes the same thetas as replay (only the status is judged at the tick). After a
 gap longer than ``OutputConfig.max_gap_s`` the filter restarts from the held theta alone.
 """
 
@@ -390,6 +392,10 @@ class GatewayCore:
             if self._running:
                 est.update(max(sample.t_s, est.t_s), sample.value)
                 self._after_update()
+                if self._settling and self._converged():
+                    # re-converged after an outage: decided on the samples, never on when the
+                    # loop looks (a late live tick sees stale inputs; replay would not)
+                    self._settling = False
             else:
                 self._start_running(sample)
         except InvalidInputError as exc:
@@ -413,6 +419,11 @@ class GatewayCore:
             self.monitor.observe(
                 diag.t_s, diag.innovation, diag.innovation_variance, gated, diag.theta
             )
+
+    def _converged(self) -> bool:
+        """Theta observable and its standard deviation under ``converged_theta_std``."""
+        est = self.estimator
+        return est.observable and est.theta_std <= self.outputs.converged_theta_std
 
     def _stop_filter(self) -> None:
         """Stop the filter, theta held (with its variance, for the restart)."""
@@ -516,9 +527,7 @@ class GatewayCore:
         if not self._link_healthy:
             return Status.DEGRADED
         if self._settling:
-            if not (est.observable and est.theta_std <= self.outputs.converged_theta_std):
-                return Status.CONVERGING
-            self._settling = False
+            return Status.CONVERGING
         if not est.observable:
             return Status.LOW_EXCITATION
         if est.theta_std > self.outputs.converged_theta_std:

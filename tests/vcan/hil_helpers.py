@@ -187,6 +187,24 @@ def wait_settled(status_file: Path, quiet_s: float = 2.0) -> dict[str, str]:
     return wait_until(settled, "the gateway to judge every frame it received")
 
 
+def wait_read_all(status_file: Path, sent: int, timeout_s: float = 300.0) -> dict[str, str]:
+    """The gateway's stats once it has read (or its socket has counted dropped) all ``sent``
+    frames on its input ids and judged every one (:func:`wait_settled`). A starved gateway
+    reads its queue long after the sender has finished, so how long that takes is not assumed;
+    ``timeout_s`` only ends a run that never gets there (a lost frame: the books then say so)."""
+
+    def read_all() -> bool:
+        status = read_status_file(status_file)
+        stats = parse_stats(status["detail"]) if status else {}
+        if "rx" not in stats:
+            return False
+        dropped = stats.get("rx_dropped", "-")
+        return int(stats["rx"]) + (0 if dropped == "-" else int(dropped)) >= sent
+
+    wait_until(read_all, f"the gateway to read the {sent} input frames sent", timeout_s)
+    return wait_settled(status_file)
+
+
 def read_status_file(path: Path) -> dict[str, Any] | None:
     """The gateway's health status JSON, or None while it is absent or being replaced."""
     try:

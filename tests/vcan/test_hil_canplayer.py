@@ -37,7 +37,7 @@ from pathlib import Path
 import can
 import numpy as np
 import pytest
-from hil_helpers import REPO, Procs, ecu_log, gateway_config, stats_lines
+from hil_helpers import REPO, Procs, ecu_log, gateway_config, stats_lines, wait_read_all
 from vcan_helpers import CHANNEL, Candump, run_tool
 
 from roadest_can.canlog import parse_line
@@ -54,6 +54,7 @@ COMPARED_FROM_S = 0.5  #: s after the first input frame
 #: that a trajectory through the scenario's three theta steps is compared, not a few points
 MIN_COMPARED = 120
 N_WRONG_DLC, N_REMOTE, N_BAD_CRC = 7, 3, 5
+N_INJECTED = N_WRONG_DLC + N_REMOTE + N_BAD_CRC
 DECODED = re.compile(
     r"^\((?P<t>[0-9.]+)\) \S+ 300#\S+ :: RoadEstimate\(.*\btheta: (?P<theta>[0-9.]+)"
 )
@@ -67,6 +68,12 @@ class PlayedRun:
     gateway_log: str
     replay_summary: str  #: the replay's summary line (stderr)
     recorder_dropped: int  #: frames candump's own socket dropped (its DROPCOUNT lines)
+
+
+def input_frames(log: Path) -> int:
+    """The WheelSpeed and WheelTorque frames of a candump log (what the gateway's filters pass)."""
+    return sum(1 for line in log.read_text().splitlines()
+               if line.split()[2].startswith(("100#", "101#")))  # fmt: skip
 
 
 def bad_crc_frame() -> str:
@@ -96,7 +103,11 @@ def played(tmp_path_factory: pytest.TempPathFactory) -> PlayedRun:
         for _ in range(N_BAD_CRC):
             run_tool("cansend", CHANNEL, bad_crc_frame())
         assert player.wait_exit(120) == 0, player.text()
-        time.sleep(1.0)  # the last estimates and a final EstimatorStatus
+        # the gateway has read every input frame on the bus and sent what followed from them
+        # before the recording stops (a starved gateway works through its queue late; a fixed
+        # wait would stop it with the last inputs unread, its final theta an earlier one)
+        wait_read_all(work / "status.json", input_frames(log) + N_INJECTED)
+        time.sleep(0.5)  # the estimates of the last tick reach candump
         lines = recorder.stop()
         recorder_dropped = recorder.dropped
         assert gateway.stop() == 0, gateway.text()
@@ -212,6 +223,15 @@ def test_recorded_estimates_decode_with_cantools_and_match_replay(played):
     print(f"HIL canplayer vs replay: {unmatched} of {compared.sum()} live estimates not a replay"
           f" state; {close_pairs} wheel-speed pairs closer than a tick")  # fmt: skip
     why = (played.gateway_log.strip().splitlines()[-1], played.replay_summary)
+    print("gateway:", why[0])  # in full: an assertion message is shortened
+    print("replay:", why[1])
+    late = t_live[compared] - t0
+    print(
+        "last live estimates (s from the first input, theta):",
+        [(round(float(a), 3), float(b)) for a, b in zip(late[-5:], theta_live[compared][-5:])],
+    )
+    print("last replay estimates:", [(round(float(a - t0), 3), float(b))
+                                     for a, b in zip(t_rep[-5:], theta_rep[-5:])])  # fmt: skip
     assert unmatched <= close_pairs, why
     # ... and it goes all the way: once the inputs end, live holds the replay's final state (a
     # gateway stuck on an early value would match the start of the replay forever)
