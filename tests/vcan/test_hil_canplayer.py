@@ -228,10 +228,13 @@ def test_recorded_estimates_decode_with_cantools_and_match_replay(played):
     late = t_live[compared] - t0
     print(
         "last live estimates (s from the first input, theta):",
-        [(round(float(a), 3), float(b)) for a, b in zip(late[-5:], theta_live[compared][-5:])],
+        [
+            (round(float(a), 3), float(b))
+            for a, b in zip(late[-5:], theta_live[compared][-5:], strict=True)
+        ],
     )
     print("last replay estimates:", [(round(float(a - t0), 3), float(b))
-                                     for a, b in zip(t_rep[-5:], theta_rep[-5:])])  # fmt: skip
+                                     for a, b in zip(t_rep[-5:], theta_rep[-5:], strict=True)])  # fmt: skip
     assert unmatched <= close_pairs, why
     # ... and it goes all the way: once the inputs end, live holds the replay's final state (a
     # gateway stuck on an early value would match the start of the replay forever)
