@@ -233,8 +233,8 @@ def test_recorded_estimates_decode_with_cantools_and_match_replay(played):
             for a, b in zip(late[-5:], theta_live[compared][-5:], strict=True)
         ],
     )
-    print("last replay estimates:", [(round(float(a - t0), 3), float(b))
-                                     for a, b in zip(t_rep[-5:], theta_rep[-5:], strict=True)])  # fmt: skip
+    tail = zip(t_rep[-5:] - t0, theta_rep[-5:], strict=True)
+    print("last replay estimates:", [(round(float(a), 3), float(b)) for a, b in tail])
     assert unmatched <= close_pairs, why
     # ... and it goes all the way: once the inputs end, live holds the replay's final state (a
     # gateway stuck on an early value would match the start of the replay forever)
