@@ -6,7 +6,8 @@ The vehicle core (RAV4 map, compact SUV) runs the ``car_hil`` scenario's input f
 clock, first back to back, then with a sleep before each tick as the live loop has (no bus, no
 daemon). The difference is what a tick pays for starting cold (caches and TLBs refilled after
 the thread slept while other work ran) rather than for its own instructions
-(docs/performance.md, "Live, vehicle mode")::
+(docs/performance.md, "Live, vehicle mode"). The core's tick is also given apart for the ticks
+that update the theta grid (one in five) and the others::
 
     .venv/bin/python benchmarks/profile_vehicle_ticks.py [--sleep-ms 10 1 0.1]
 """
@@ -17,6 +18,7 @@ import argparse
 import logging
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -24,25 +26,43 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from benchmarks.common import OUT_DIR  # noqa: E402
 from benchmarks.vehicle_bench import _input_frames, ecu_log, vehicle_config  # noqa: E402
 from roadest_can.gateway.assembly import build_core  # noqa: E402
+from roadest_can.gateway.vehicle_core import VehicleCore  # noqa: E402
 
 TICK_S = 0.01
 
 
-def per_tick_us(sleep_s: float) -> tuple[float, float]:
-    """(gate, core) CPU µs a tick over the whole log, sleeping ``sleep_s`` before each tick."""
+@dataclass
+class TickTimes:
+    """CPU µs a tick: the gate, the core's tick, and the core's tick split into the ticks
+    that updated the theta grid (every ``theta_update_s``, 50 ms: one tick in five) and the
+    others."""
+
+    gate_us: float
+    core_us: float
+    core_grid_us: float
+    core_other_us: float
+    grid_ticks: int
+    ticks: int
+
+
+def per_tick_us(sleep_s: float) -> TickTimes:
+    """CPU µs a tick over the whole log, sleeping ``sleep_s`` before each tick."""
     log = OUT_DIR / "car_hil.log"
     if not log.exists():
         OUT_DIR.mkdir(parents=True, exist_ok=True)
         ecu_log("car_hil", log)
     frames = _input_frames(log)
     core = build_core(vehicle_config(100.0))
-    gate_s = core_s = 0.0
-    ticks = k = 0
+    assert isinstance(core, VehicleCore)
+    grid = core.estimator._grid
+    gate_s = grid_s = other_s = 0.0
+    ticks = grid_ticks = k = 0
     t = frames[0].timestamp
     while t < frames[-1].timestamp:
         t += TICK_S
         if sleep_s:
             time.sleep(sleep_s)
+        weights = grid.weights  # a grid update replaces the array
         t0 = time.thread_time()
         while k < len(frames) and frames[k].timestamp <= t:
             core.on_frame(frames[k])
@@ -51,9 +71,21 @@ def per_tick_us(sleep_s: float) -> tuple[float, float]:
         core.tick(t)
         t2 = time.thread_time()
         gate_s += t1 - t0
-        core_s += t2 - t1
+        if grid.weights is not weights:
+            grid_s += t2 - t1
+            grid_ticks += 1
+        else:
+            other_s += t2 - t1
         ticks += 1
-    return 1e6 * gate_s / ticks, 1e6 * core_s / ticks
+    others = max(ticks - grid_ticks, 1)
+    return TickTimes(
+        1e6 * gate_s / ticks,
+        1e6 * (grid_s + other_s) / ticks,
+        1e6 * grid_s / max(grid_ticks, 1),
+        1e6 * other_s / others,
+        grid_ticks,
+        ticks,
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -62,9 +94,13 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     logging.disable(logging.WARNING)  # the scenario's rate-limited input warnings
     for sleep_ms in [0.0, *args.sleep_ms]:
-        gate_us, core_us = per_tick_us(sleep_ms * 1e-3)
+        times = per_tick_us(sleep_ms * 1e-3)
         label = "back to back" if sleep_ms == 0 else f"after a {sleep_ms:g} ms sleep"
-        print(f"{label:>24}: gate {gate_us:6.1f} µs a tick, core tick {core_us:6.1f} µs")
+        print(
+            f"{label:>24}: gate {times.gate_us:6.1f} µs a tick, core tick {times.core_us:6.1f} "
+            f"µs (with a grid update {times.core_grid_us:6.1f} µs, {times.grid_ticks} of "
+            f"{times.ticks} ticks; without {times.core_other_us:6.1f} µs)"
+        )
     return 0
 
 

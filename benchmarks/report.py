@@ -201,18 +201,38 @@ ROWS: dict[str, list[Row]] = {
             ),
         ),
         Row(
-            "replay of a car log (RAV4 layout, foreign traffic), CPU",
+            "replay of a long car log (RAV4 layout, foreign traffic), CPU",
+            lambda s: (
+                f"{s['replay']['long']['x_real_time_cpu']:.0f}x real time "
+                f"({s['replay']['long']['log_s']:.0f} s of {s['replay']['long']['scenario']}, "
+                f"{s['replay']['long']['frames_per_s_of_log']:.0f} frames/s of log; start-up "
+                "included); without the start-up "
+                f"{s['replay']['long']['throughput_x_real_time_cpu']:.0f}x"
+            ),
+            lambda s: (
+                f"start-up {1e3 * s['replay']['long']['start_up_cpu_s']:.0f} ms CPU (the core, "
+                "the DBCs); the whole command "
+                f"{s['replay']['long']['log_s'] / s['replay']['long']['command_wall_s']:.0f}x "
+                "(wall, the interpreter's start included)"
+            ),
+            "≥ 500x real time",
+            lambda s: s["replay"]["long"]["target_met"],
+        ),
+        Row(
+            "replay of a short car log, CPU",
             lambda s: (
                 f"{s['replay']['x_real_time_cpu']:.0f}x real time "
                 f"({s['replay']['log_s']:.0f} s of {s['replay']['scenario']}, "
-                f"{s['replay']['frames_per_s_of_log']:.0f} frames/s of log)"
+                f"{s['replay']['frames_per_s_of_log']:.0f} frames/s of log; start-up "
+                f"{1e3 * s['replay']['start_up_cpu_s']:.0f} ms of "
+                f"{1e3 * s['replay']['replay_cpu_s']:.0f} ms)"
             ),
             lambda s: (
                 f"the whole command {s['replay']['command_x_real_time']:.0f}x; "
                 f"compiled {s['replay']['compiled_speedup']:.2f}x its interpreted sources"
             ),
-            "≥ 500x real time",
-            lambda s: s["replay"]["target_met"],
+            "byte-identical outputs",
+            lambda s: s["replay"]["outputs_identical_compiled_vs_interpreted"],
         ),
         Row(
             "live, vehicle mode, 100 Hz inputs, 100 Hz loop: CPU share of one core (median run)",

@@ -12,7 +12,12 @@
   (``time.process_time``, best of 3; the target, at least 500x) and per wall second; the real
   command in a child process (wall, start-up included); and the same command with the sources run
   interpreted (:func:`roadest_can.buildinfo.interpreted_copy`): the speed-up and whether the
-  outputs (frames and CSV) are byte-identical.
+  outputs (frames and CSV) are byte-identical. A 60 s log is a tenth start-up, and a user
+  replays minutes to hours: the 500x target is judged on a 10-minute log (``car_dry_to_wet``'s
+  drive ten times in a row, :func:`long_scenario`, written by ``roadest-can ecu``), its
+  ``replay`` CPU with the start-up included, and the start-up (building the core: config,
+  profile, map, both DBCs, gate, estimator, encoder; best of 5) is given apart, with the
+  throughput without it.
 * **Live**: the real :class:`~roadest_can.gateway.daemon.GatewayDaemon` in vehicle mode (RAV4
   map, compact SUV) on python-can's in-process ``virtual`` bus, a player thread sending the
   ``car_hil`` scenario's input frames on their own timestamps (WHEEL_SPEEDS and KINEMATICS at
@@ -45,6 +50,7 @@ from typing import Any
 
 import can
 import numpy as np
+import yaml
 
 from benchmarks.common import OUT_DIR, ROOT, paper_inputs, ratio, side_by_side
 from benchmarks.estimator_step import _runner, build, vehicle_runner
@@ -52,10 +58,12 @@ from benchmarks.live_bench import _rss_kb, _thread_cpu_s
 from benchmarks.live_parts import PartTimedDaemon, PartTimes
 from roadest_can.buildinfo import compiled_modules, interpreted_copy
 from roadest_can.canlog import iter_log
+from roadest_can.gateway.assembly import build_core
 from roadest_can.gateway.config import GatewayConfig, load_gateway_config
 from roadest_can.gateway.daemon import GatewayDaemon, apply_vehicle_flags
 from roadest_can.replay import replay
 from roadest_can.resources import config_path, data_root
+from roadest_can.yamlfile import load_yaml
 
 SIGNAL_MAP = "configs/signal_maps/toyota_rav4_2019.yaml"
 VEHICLE = "compact_suv"
@@ -63,6 +71,8 @@ INPUT_IDS = (0xAA, 0x24, 0x226, 0xB4)  #: the RAV4 map's messages
 ROAD_ESTIMATE_ID = 0x300
 TARGET_X_REAL_TIME = 500.0
 TARGET_CPU_SHARE = 0.02
+#: minutes of car log for the replay's throughput (car_dry_to_wet's drive repeated)
+LONG_LOG_CYCLES = 10
 
 
 def vehicle_config(rate_hz: float | None = None) -> GatewayConfig:
@@ -116,23 +126,88 @@ def _cli_replay(log: Path, out: Path, csv: Path, interpreted: Path | None = None
     return time.perf_counter() - started
 
 
+def long_scenario(path: Path, cycles: int, duration_s: float | None = None) -> Path:
+    """``car_dry_to_wet`` driven ``cycles`` times in a row (its driver's phases repeated, the
+    road dry and wet in turns every 1.1 km, about one cycle's distance): a car log of
+    ``cycles`` minutes (or ``duration_s``) for the replay's throughput, written as a scenario
+    YAML at ``path``."""
+    base = load_yaml(config_path("scenarios/car_dry_to_wet.yaml"))
+    assert isinstance(base, dict)
+    changes = [
+        {"at": 700.0 + 1100.0 * k, "to": 1.6 if k % 2 == 0 else 1.0, "over": 20.0,
+         "shape": "smooth"}
+        for k in range(cycles)
+    ]  # fmt: skip
+    base.update(
+        description=f"car_dry_to_wet's drive {cycles} times in a row (benchmarks/vehicle_bench.py)",
+        duration_s=duration_s or float(base["duration_s"]) * cycles,
+        driver=list(base["driver"]) * cycles,
+        road={"along": "distance", "theta": {"start": 1.0, "changes": changes}},
+    )
+    path.write_text(yaml.safe_dump(base, sort_keys=False))
+    return path
+
+
+def _replay_cpu(log: Path, config: GatewayConfig, repeat: int) -> tuple[float, float, Any]:
+    """Best of ``repeat`` CPU and wall seconds of ``replay`` (the core and DBCs built, the log
+    read, the outputs written), and its report."""
+    cpu_best = wall_best = float("inf")
+    report = None
+    logging.disable(logging.WARNING)  # the replay's rate-limited input warnings
+    try:
+        for _ in range(repeat):
+            cpu0, wall0 = time.process_time(), time.perf_counter()
+            report = replay(log, log.with_name(log.stem + "_est.log"), config)
+            cpu_best = min(cpu_best, time.process_time() - cpu0)
+            wall_best = min(wall_best, time.perf_counter() - wall0)
+    finally:
+        logging.disable(logging.NOTSET)
+    return cpu_best, wall_best, report
+
+
+def start_up_cpu(config: GatewayConfig, repeat: int = 5) -> float:
+    """CPU s of what a replay does before its first frame: the core built (config, vehicle
+    profile, signal map, the car's DBC and ours, gate, estimator, encoder); best of
+    ``repeat``."""
+    best = float("inf")
+    for _ in range(repeat):
+        cpu0 = time.process_time()
+        build_core(config)
+        best = min(best, time.process_time() - cpu0)
+    return best
+
+
+def long_replay_figures(quick: bool, config: GatewayConfig) -> dict[str, Any]:
+    """The throughput on a long car log (10 minutes; 10 s in ``quick``), start-up apart."""
+    cycles = 1 if quick else LONG_LOG_CYCLES
+    scenario = long_scenario(OUT_DIR / f"car_long_{cycles}.yaml", cycles, 10.0 if quick else None)
+    log = OUT_DIR / f"car_long_{cycles}.log"
+    info = ecu_log(str(scenario), log)
+    cpu, wall, report = _replay_cpu(log, config, 2 if quick else 3)
+    start_s = start_up_cpu(config)
+    log_s = report.log_duration_s
+    x_cpu = log_s / cpu
+    return {
+        "scenario": f"car_dry_to_wet x {cycles}", "log_s": log_s, **info,
+        "frames_per_s_of_log": info["frames"] / log_s,
+        "input_frames_accepted": report.accepted, "frames_out": report.frames_out,
+        "replay_cpu_s": cpu, "replay_wall_s": wall,
+        "x_real_time_cpu": x_cpu, "x_real_time_wall": log_s / wall,
+        "start_up_cpu_s": start_s,
+        "throughput_x_real_time_cpu": log_s / (cpu - start_s),
+        "command_wall_s": _cli_replay(log, OUT_DIR / "car_long_cli.log", OUT_DIR / "car_long.csv"),
+        "target": f">= {TARGET_X_REAL_TIME:.0f}x real time (replay CPU of the long log, its "
+        "start-up included)",
+        "target_met": x_cpu >= TARGET_X_REAL_TIME,
+    }  # fmt: skip
+
+
 def replay_figures(quick: bool) -> dict[str, Any]:
     scenario = "car_hil" if quick else "car_dry_to_wet"
     log = OUT_DIR / f"{scenario}.log"
     info = ecu_log(scenario, log)
     config = vehicle_config()
-    logging.disable(logging.WARNING)  # the replay's rate-limited input warnings
-    try:
-        cpu_best = wall_best = float("inf")
-        report = None
-        for _ in range(3):
-            cpu0, wall0 = time.process_time(), time.perf_counter()
-            report = replay(log, OUT_DIR / f"{scenario}_est.log", config)
-            cpu_best = min(cpu_best, time.process_time() - cpu0)
-            wall_best = min(wall_best, time.perf_counter() - wall0)
-    finally:
-        logging.disable(logging.NOTSET)
-    assert report is not None
+    cpu_best, wall_best, report = _replay_cpu(log, config, 3)
     log_s = report.log_duration_s
     pure = OUT_DIR / "interpreted-vehicle"
     shutil.rmtree(pure, ignore_errors=True)
@@ -156,8 +231,8 @@ def replay_figures(quick: bool) -> dict[str, Any]:
         "compiled_speedup": ratio(interpreted_wall, compiled_wall),
         "compiled_modules": sum(compiled_modules().values()), "of_modules": len(compiled_modules()),
         "outputs_identical_compiled_vs_interpreted": identical,
-        "target": f">= {TARGET_X_REAL_TIME:.0f}x real time (replay CPU)",
-        "target_met": x_cpu >= TARGET_X_REAL_TIME,
+        "start_up_cpu_s": start_up_cpu(config),
+        "long": long_replay_figures(quick, config),
     }  # fmt: skip
 
 

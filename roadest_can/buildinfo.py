@@ -54,11 +54,14 @@ PER_FRAME_MODULES: tuple[str, ...] = (
     "roadest_can.estimators.consistency",
 )
 
-#: the vehicle mode's per-frame path (a car log's replay; docs/vehicle.md, "Speed")
+#: the vehicle mode's per-frame path (a car log's replay; docs/vehicle.md, "Speed") and the
+#: encoder of the outputs (two or three frames every 10 ms of a car log: a fifth of its replay
+#: interpreted, docs/performance.md)
 VEHICLE_MODULES: tuple[str, ...] = (
     "roadest_can.protocol.vehicle_gate",
     "roadest_can.gateway.vehicle_core",
     "roadest_can.vehicle.estimator",
+    "roadest_can.protocol.codec",
 )
 
 #: modules compiled by mypyc (dotted names; setup.py turns them into paths)

@@ -26,14 +26,11 @@ from roadest_can import logformat
 from roadest_can.errors import ConfigError, InputFileError
 from roadest_can.frame import Frame
 from roadest_can.kernels.candump import (
-    CAN_ERR_BUSERROR,
-    CAN_ERR_FLAG,
     CANDUMP_SUFFIXES,
-    CANFD_BRS,
-    CANFD_ESI,
     QUOTED_CHARS,
     LogLineError,
     LogStats,
+    format_line,
     iter_candump,
     parse_line,
 )
@@ -185,27 +182,6 @@ def _describe(exc: BaseException) -> str:
     if len(text) > 2 * QUOTED_CHARS:
         text = text[: 2 * QUOTED_CHARS] + "..."
     return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
-
-
-def format_line(frame: Frame | can.Message, channel: str = "vcan0") -> str:
-    """One ``candump -L`` line (with its newline), as candump itself prints it."""
-    chan = frame.channel if isinstance(frame.channel, str) and frame.channel else channel
-    if frame.is_error_frame:
-        head = f"{CAN_ERR_FLAG | CAN_ERR_BUSERROR | frame.arbitration_id:08X}"
-    elif frame.is_extended_id:
-        head = f"{frame.arbitration_id:08X}"
-    else:
-        head = f"{frame.arbitration_id:03X}"
-    if frame.is_remote_frame:
-        body = f"R{frame.dlc}" if frame.dlc else "R"
-    elif frame.is_fd:
-        flags = (CANFD_BRS if frame.bitrate_switch else 0) | (
-            CANFD_ESI if frame.error_state_indicator else 0
-        )
-        body = f"#{flags:X}{bytes(frame.data).hex().upper()}"
-    else:
-        body = bytes(frame.data).hex().upper()
-    return f"({frame.timestamp:.6f}) {chan} {head}#{body}\n"
 
 
 class CandumpWriter:

@@ -1,16 +1,18 @@
-"""The candump ``-L`` line parser: text lines to :class:`~roadest_can.frame.Frame` objects.
+"""The candump ``-L`` line parser and formatter: text lines to :class:`~roadest_can.frame.Frame`
+objects and frames (or :class:`can.Message` s) back to lines.
 
 ``candump -L`` lines look like ``(1700000000.123456) vcan0 100#0102AABB`` (classic),
 ``(...) vcan0 100##1AABB`` (CAN FD, one hex flags nibble after ``##``), ``(...) vcan0 100#R``
 (remote) and ``(...) vcan0 20000080#...`` (error frame: 8 hex digits with CAN_ERR_FLAG).
-This is the per-line hot path of replay (an hour of 1 kHz log is 7.5 million lines), compiled
-with the other kernels; file handling and the other formats are :mod:`roadest_can.canlog`'s.
+This is the per-line hot path of replay (an hour of 1 kHz log is 7.5 million lines; a car log's
+outputs are two or three lines every 10 ms), compiled with the other kernels; file handling and
+the other formats are :mod:`roadest_can.canlog`'s.
 """
 
 from __future__ import annotations
 
 from collections.abc import Collection, Iterator
-from typing import TextIO
+from typing import Any, TextIO
 
 from roadest_can.errors import InputFileError
 from roadest_can.frame import Frame
@@ -152,3 +154,25 @@ def iter_candump(
         if parsed is not None:
             counts.line = number
             yield parsed
+
+
+def format_line(frame: Frame | Any, channel: str = "vcan0") -> str:
+    """One ``candump -L`` line (with its newline), as candump itself prints it, of a
+    :class:`Frame` or anything with its attribute names (a :class:`can.Message`)."""
+    chan = frame.channel if isinstance(frame.channel, str) and frame.channel else channel
+    if frame.is_error_frame:
+        head = f"{CAN_ERR_FLAG | CAN_ERR_BUSERROR | frame.arbitration_id:08X}"
+    elif frame.is_extended_id:
+        head = f"{frame.arbitration_id:08X}"
+    else:
+        head = f"{frame.arbitration_id:03X}"
+    if frame.is_remote_frame:
+        body = f"R{frame.dlc}" if frame.dlc else "R"
+    elif frame.is_fd:
+        flags = (CANFD_BRS if frame.bitrate_switch else 0) | (
+            CANFD_ESI if frame.error_state_indicator else 0
+        )
+        body = f"#{flags:X}{bytes(frame.data).hex().upper()}"
+    else:
+        body = bytes(frame.data).hex().upper()
+    return f"({frame.timestamp:.6f}) {chan} {head}#{body}\n"

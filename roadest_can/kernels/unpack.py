@@ -10,7 +10,7 @@ else stays with cantools (``layout`` returns ``None`` for it).
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any, Literal
+from typing import Any, Final, Literal
 
 #: one signal: (start bit, mask, sign bit or 0 when unsigned, scale, offset, identity conversion)
 FieldSpec = tuple[int, int, int, Any, Any, bool]
@@ -45,12 +45,16 @@ class FieldUnpacker:
         return tuple(values)
 
 
+#: ``round(x)`` of a float (half to even, an int), the very function the builtin calls, without
+#: the builtin's look-ups of ``round`` and ``__round__`` (the packer's per-signal cost)
+_round_float: Final = float.__round__
+
 #: one signal to encode: (name, start bit, mask, conversion kind, scale, offset); the kinds
 #: are cantools' numeric conversions of an integer signal (:data:`IDENTITY`, ...)
 PackSpec = tuple[str, int, int, int, Any, Any]
-IDENTITY = 0  #: ``round(value)``
-LINEAR_INTEGER = 1  #: integer scale and offset: exact when the division is
-LINEAR = 2  #: ``round((value - offset) / scale)``
+IDENTITY: Final = 0  #: ``round(value)``
+LINEAR_INTEGER: Final = 1  #: integer scale and offset: exact when the division is
+LINEAR: Final = 2  #: ``round((value - offset) / scale)``
 
 
 class FieldPacker:
@@ -65,28 +69,42 @@ class FieldPacker:
 
     def __init__(self, fields: list[PackSpec], length: int) -> None:
         self._fields = fields
-        self._linear = [(float(f[4]), float(f[5])) for f in fields]
         self._length = length
+        # the specs as typed columns: native ints and floats in the loop, no tuple per signal
+        self._names: list[str] = [f[0] for f in fields]
+        self._starts: list[int] = [f[1] for f in fields]
+        self._masks: list[int] = [f[2] for f in fields]
+        self._kinds: list[int] = [f[3] for f in fields]
+        self._scales: list[Any] = [f[4] for f in fields]
+        self._offsets: list[Any] = [f[5] for f in fields]
+        self._scales_f: list[float] = [float(f[4]) for f in fields]
+        self._offsets_f: list[float] = [float(f[5]) for f in fields]
 
     def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
         return FieldPacker, (self._fields, self._length)  # compiled: copy and pickle
 
     def __call__(self, values: Mapping[str, Any]) -> bytes:
         bits = 0
-        linear = self._linear
-        for k, (name, start, mask, kind, scale, offset) in enumerate(self._fields):
-            value: Any = values[name]
+        names, kinds = self._names, self._kinds
+        for k in range(len(names)):
+            value: Any = values[names[k]]
+            kind = kinds[k]
+            field: int
             if kind == LINEAR and type(value) is float:
-                scale_f, offset_f = linear[k]
                 x: float = value
-                raw: Any = round((x - offset_f) / scale_f)
-            elif kind == IDENTITY:
-                raw = round(value)
+                field = _round_float((x - self._offsets_f[k]) / self._scales_f[k])
+            elif kind == IDENTITY and type(value) is float:
+                field = _round_float(value)
+            elif kind == IDENTITY and type(value) is int:
+                field = value  # round() of an int is the int
             elif kind == LINEAR_INTEGER:  # cantools: try to avoid a loss of precision
+                offset, scale = self._offsets[k], self._scales[k]
                 shifted: Any = value - offset
                 quotient, remainder = divmod(shifted, scale)
-                raw = round(quotient if remainder == 0 else shifted / scale)
+                field = int(round(quotient if remainder == 0 else shifted / scale))
+            elif kind == IDENTITY:
+                field = int(round(value))
             else:
-                raw = round((value - offset) / scale)
-            bits |= (int(raw) & mask) << start
+                field = int(round((value - self._offsets[k]) / self._scales[k]))
+            bits |= (field & self._masks[k]) << self._starts[k]
         return bits.to_bytes(self._length, "little")

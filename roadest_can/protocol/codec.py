@@ -47,6 +47,7 @@ class _Out:
     #: values -> payload: the layout compiled from cantools' definitions (protocol.layout), else
     #: cantools' own ``encode(strict=True)``; values are range-checked before either
     encode: Callable[[Mapping[str, float]], bytes]
+    frame_id: int = 0
     counter: int = 0
 
 
@@ -72,7 +73,7 @@ class Encoder:
             encode = compile_encoder(message) or functools.partial(
                 message.encode, scaling=True, padding=False, strict=True
             )
-            self._out[name] = _Out(message, data_id, ranges, encode)
+            self._out[name] = _Out(message, data_id, ranges, encode, int(message.frame_id))
         #: values saturated to their signal range, by "Message.signal"
         self.saturated: dict[str, int] = {}
 
@@ -80,26 +81,24 @@ class Encoder:
         self, name: str, t_s: float, values: dict[str, float], saturate: bool
     ) -> can.Message:
         out = self._out[name]
+        ranges = out.ranges
         for key, value in values.items():
+            low, high = ranges[key]
+            if low <= value <= high:  # the common case: finite and in range (NaN fails it)
+                continue
             if not math.isfinite(value):
                 raise InvalidInputError(f"{name}.{key} = {value} is not finite")
-            low, high = out.ranges[key]
-            if not low <= value <= high:
-                if not saturate:
-                    raise InvalidInputError(f"{name}.{key} = {value} outside [{low}, {high}]")
-                self.saturated[f"{name}.{key}"] = self.saturated.get(f"{name}.{key}", 0) + 1
-                values[key] = min(max(value, low), high)
+            if not saturate:
+                raise InvalidInputError(f"{name}.{key} = {value} outside [{low}, {high}]")
+            self.saturated[f"{name}.{key}"] = self.saturated.get(f"{name}.{key}", 0) + 1
+            values[key] = min(max(value, low), high)
+        counter = out.counter
         values["crc"] = 0
-        values["counter"] = out.counter
-        payload = out.encode(values)
-        data = protect(payload, out.counter, out.data_id)
-        out.counter = (out.counter + 1) % COUNTER_MODULUS
+        values["counter"] = counter
+        data = protect(out.encode(values), counter, out.data_id)
+        out.counter = (counter + 1) % COUNTER_MODULUS
         return can.Message(
-            timestamp=t_s,
-            arbitration_id=out.message.frame_id,
-            is_extended_id=False,
-            is_fd=False,
-            data=data,
+            timestamp=t_s, arbitration_id=out.frame_id, is_extended_id=False, data=data
         )
 
     # ---- virtual ECU
@@ -130,7 +129,7 @@ class Encoder:
             "v_est": v_est,
             "friction_force": friction_force,
             "slip": slip,
-            "status": float(Status(status)),
+            "status": float(status if type(status) is Status else Status(status)),
         }
         return self._frame("RoadEstimate", t_s, values, saturate=True)
 

@@ -66,6 +66,9 @@ def test_quick_benchmark_runs_and_checks_agree(tmp_path: Path) -> None:
     assert car["step"]["vehicle_ekf_step_us"] > 0 and car["step"]["pi_ekf_step_us"] > 0
     assert car["replay"]["outputs_identical_compiled_vs_interpreted"]
     assert car["replay"]["input_frames_accepted"] > 0 and car["replay"]["frames_out"] > 0
+    long = car["replay"]["long"]
+    assert long["input_frames_accepted"] > 0 and long["frames_out"] > 0
+    assert 0.0 < long["start_up_cpu_s"] < long["replay_cpu_s"]
     for run in (*car["live"]["loop_100hz_runs"], car["live"]["loop_1khz"]):
         assert run["inputs_accepted"] == run["inputs_sent"] > 0 and run["rejected"] == 0
         assert run["road_estimates_received"] > 0
