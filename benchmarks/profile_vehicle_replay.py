@@ -27,6 +27,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from benchmarks.common import OUT_DIR, ROOT  # noqa: E402
 from roadest_can.canlog import format_line, iter_log  # noqa: E402
+from roadest_can.frame import Frame  # noqa: E402
 from roadest_can.gateway.assembly import build_core  # noqa: E402
 from roadest_can.gateway.config import load_gateway_config  # noqa: E402
 from roadest_can.gateway.core import estimator_status_frame, road_estimate_frame  # noqa: E402
@@ -39,6 +40,7 @@ from roadest_can.vehicle.estimator import (  # noqa: E402
     VehicleEstimator,
     VehicleInputs,
 )
+from roadest_can.vehicle.profile import Wheel  # noqa: E402
 
 MAP = ROOT / "configs" / "signal_maps" / "toyota_rav4_2019.yaml"
 KIND_WHEEL = {kind: wheel for wheel, kind in WHEEL_KIND.items()}
@@ -51,6 +53,28 @@ def best(fn: Callable[[], Any], repeat: int = 3) -> float:
         fn()
         times.append(time.process_time() - started)
     return min(times)
+
+
+Step = tuple[float, dict[Wheel, float], VehicleInputs]
+
+
+def estimator_steps(gate: Any, frames: list[Frame]) -> list[Step]:
+    """The vehicle estimator's steps of ``frames`` as the core makes them (one a wheel-speed
+    frame; the other inputs held from their last frame, without the core's freshness rule)."""
+    samples = [s for s in map(gate.process, frames) if s is not None]
+    samples.sort(key=lambda s: s.t_s)
+    steps = []
+    held: dict[InputKind, float] = {}
+    for sample in samples:
+        wheels = {KIND_WHEEL[k]: v for k, v in sample.values.items() if k in KIND_WHEEL}
+        held.update({k: v for k, v in sample.values.items() if k not in KIND_WHEEL})
+        pressed = held.get(InputKind.BRAKE_PRESSED)
+        inputs = VehicleInputs(accel_m_s2=held.get(InputKind.ACCEL_X),
+                               brake_pressed=None if pressed is None else pressed != 0.0,
+                               brake_pressure=held.get(InputKind.BRAKE_PRESSURE))  # fmt: skip
+        if wheels:
+            steps.append((sample.t_s, wheels, inputs))
+    return steps
 
 
 def main() -> None:
@@ -77,20 +101,7 @@ def main() -> None:
             fresh.process(frame)
 
     print(f"gate ({len(frames)} frames): {best(gate):.3f} s")
-    # the estimator's steps as the core makes them (wheel frames, the other inputs held)
-    samples = [s for s in map(core.gate.process, frames) if s is not None]
-    samples.sort(key=lambda s: s.t_s)
-    steps = []
-    held: dict[InputKind, float] = {}
-    for sample in samples:
-        wheels = {KIND_WHEEL[k]: v for k, v in sample.values.items() if k in KIND_WHEEL}
-        held.update({k: v for k, v in sample.values.items() if k not in KIND_WHEEL})
-        pressed = held.get(InputKind.BRAKE_PRESSED)
-        inputs = VehicleInputs(accel_m_s2=held.get(InputKind.ACCEL_X),
-                               brake_pressed=None if pressed is None else pressed != 0.0,
-                               brake_pressure=held.get(InputKind.BRAKE_PRESSURE))  # fmt: skip
-        if wheels:
-            steps.append((sample.t_s, wheels, inputs))
+    steps = estimator_steps(core.gate, frames)
     variants = {
         "default": VehicleEkfConfig(),
         "without the grid update": VehicleEkfConfig(theta_update_s=1e9),

@@ -211,7 +211,10 @@ ROWS: dict[str, list[Row]] = {
             ),
             lambda s: (
                 f"start-up {1e3 * s['replay']['long']['start_up_cpu_s']:.0f} ms CPU (the core, "
-                "the DBCs); the whole command "
+                "the DBCs); the vehicle estimator alone "
+                f"{s['replay']['long']['estimator_alone_x_real_time']:.0f}x "
+                f"({_pct(s['replay']['long']['estimator_share_of_replay'])} of the replay); "
+                "the whole command "
                 f"{s['replay']['long']['log_s'] / s['replay']['long']['command_wall_s']:.0f}x "
                 "(wall, the interpreter's start included)"
             ),

@@ -56,13 +56,16 @@ from benchmarks.common import OUT_DIR, ROOT, paper_inputs, ratio, side_by_side
 from benchmarks.estimator_step import _runner, build, vehicle_runner
 from benchmarks.live_bench import _rss_kb, _thread_cpu_s
 from benchmarks.live_parts import PartTimedDaemon, PartTimes
+from benchmarks.profile_vehicle_replay import estimator_steps
 from roadest_can.buildinfo import compiled_modules, interpreted_copy
 from roadest_can.canlog import iter_log
 from roadest_can.gateway.assembly import build_core
 from roadest_can.gateway.config import GatewayConfig, load_gateway_config
 from roadest_can.gateway.daemon import GatewayDaemon, apply_vehicle_flags
+from roadest_can.gateway.vehicle_core import VehicleCore
 from roadest_can.replay import replay
 from roadest_can.resources import config_path, data_root
+from roadest_can.vehicle.estimator import VehicleEstimator
 from roadest_can.yamlfile import load_yaml
 
 SIGNAL_MAP = "configs/signal_maps/toyota_rav4_2019.yaml"
@@ -177,6 +180,24 @@ def start_up_cpu(config: GatewayConfig, repeat: int = 5) -> float:
     return best
 
 
+def estimator_alone_cpu(log: Path, config: GatewayConfig) -> float:
+    """CPU s of the vehicle estimator's steps alone over ``log`` (gated beforehand, the other
+    inputs held: :func:`benchmarks.profile_vehicle_replay.estimator_steps`), best of 2: the
+    ceiling of the replay's speed whatever the reading, gate and outputs cost."""
+    core = build_core(config)
+    assert isinstance(core, VehicleCore)
+    ids = {int(f["can_id"]) for f in core.gate.can_filters()}
+    steps = estimator_steps(core.gate, list(iter_log(log, ids)))
+    best = float("inf")
+    for _ in range(2):
+        estimator = VehicleEstimator(core.profile, core.estimator.config)
+        cpu0 = time.process_time()
+        for t_s, wheels, inputs in steps:
+            estimator.step(t_s, wheels, inputs)
+        best = min(best, time.process_time() - cpu0)
+    return best
+
+
 def long_replay_figures(quick: bool, config: GatewayConfig) -> dict[str, Any]:
     """The throughput on a long car log (10 minutes; 10 s in ``quick``), start-up apart."""
     cycles = 1 if quick else LONG_LOG_CYCLES
@@ -187,6 +208,7 @@ def long_replay_figures(quick: bool, config: GatewayConfig) -> dict[str, Any]:
     start_s = start_up_cpu(config)
     log_s = report.log_duration_s
     x_cpu = log_s / cpu
+    estimator_s = estimator_alone_cpu(log, config)
     return {
         "scenario": f"car_dry_to_wet x {cycles}", "log_s": log_s, **info,
         "frames_per_s_of_log": info["frames"] / log_s,
@@ -195,6 +217,9 @@ def long_replay_figures(quick: bool, config: GatewayConfig) -> dict[str, Any]:
         "x_real_time_cpu": x_cpu, "x_real_time_wall": log_s / wall,
         "start_up_cpu_s": start_s,
         "throughput_x_real_time_cpu": log_s / (cpu - start_s),
+        "estimator_alone_cpu_s": estimator_s,
+        "estimator_alone_x_real_time": log_s / estimator_s,
+        "estimator_share_of_replay": estimator_s / cpu,
         "command_wall_s": _cli_replay(log, OUT_DIR / "car_long_cli.log", OUT_DIR / "car_long.csv"),
         "target": f">= {TARGET_X_REAL_TIME:.0f}x real time (replay CPU of the long log, its "
         "start-up included)",
