@@ -7,7 +7,9 @@ clock, first back to back, then with a sleep before each tick as the live loop h
 daemon). The difference is what a tick pays for starting cold (caches and TLBs refilled after
 the thread slept while other work ran) rather than for its own instructions
 (docs/performance.md, "Live, vehicle mode"). The core's tick is also given apart for the ticks
-that update the theta grid (one in five) and the others::
+that update the theta grid (one in five) and the others, and beside them a fixed arithmetic
+loop that touches almost no memory, timed the same way (if it grew as much after a sleep, the
+growth would be the wake-up's, whatever a tick touches; it does not)::
 
     .venv/bin/python benchmarks/profile_vehicle_ticks.py [--sleep-ms 10 1 0.1]
 """
@@ -88,6 +90,27 @@ def per_tick_us(sleep_s: float) -> TickTimes:
     )
 
 
+def _small_work(n: int = 2000) -> int:
+    total = 0
+    for i in range(n):
+        total += i * i
+    return total
+
+
+def small_footprint_us(sleep_s: float, ticks: int = 300) -> float:
+    """CPU µs of a fixed arithmetic loop (a few cache lines of code and data, no numpy, no
+    allocation) timed as the ticks above, after a sleep of ``sleep_s``: what waking costs a
+    tick that touches almost nothing (the reference for the vehicle tick's growth)."""
+    spent = 0.0
+    for _ in range(ticks):
+        if sleep_s:
+            time.sleep(sleep_s)
+        t0 = time.thread_time()
+        _small_work()
+        spent += time.thread_time() - t0
+    return 1e6 * spent / ticks
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sleep-ms", type=float, nargs="*", default=[10.0, 1.0, 0.1])
@@ -99,7 +122,8 @@ def main(argv: list[str] | None = None) -> int:
         print(
             f"{label:>24}: gate {times.gate_us:6.1f} µs a tick, core tick {times.core_us:6.1f} "
             f"µs (with a grid update {times.core_grid_us:6.1f} µs, {times.grid_ticks} of "
-            f"{times.ticks} ticks; without {times.core_other_us:6.1f} µs)"
+            f"{times.ticks} ticks; without {times.core_other_us:6.1f} µs); a small loop "
+            f"{small_footprint_us(sleep_ms * 1e-3):6.1f} µs"
         )
     return 0
 

@@ -221,15 +221,19 @@ ROWS: dict[str, list[Row]] = {
             "≥ 500x real time",
             lambda s: s["replay"]["long"]["target_met"],
         ),
+        Row(  # results of a run before the long log judged the target
+            "replay of a car log (RAV4 layout, foreign traffic), CPU",
+            lambda s: None if "long" in s["replay"] else _short_replay(s["replay"]),
+            lambda s: (
+                f"the whole command {s['replay']['command_x_real_time']:.0f}x; "
+                f"compiled {s['replay']['compiled_speedup']:.2f}x its interpreted sources"
+            ),
+            "≥ 500x real time",
+            lambda s: s["replay"]["target_met"],
+        ),
         Row(
             "replay of a short car log, CPU",
-            lambda s: (
-                f"{s['replay']['x_real_time_cpu']:.0f}x real time "
-                f"({s['replay']['log_s']:.0f} s of {s['replay']['scenario']}, "
-                f"{s['replay']['frames_per_s_of_log']:.0f} frames/s of log; start-up "
-                f"{1e3 * s['replay']['start_up_cpu_s']:.0f} ms of "
-                f"{1e3 * s['replay']['replay_cpu_s']:.0f} ms)"
-            ),
+            lambda s: _short_replay(s["replay"]) if "long" in s["replay"] else None,
             lambda s: (
                 f"the whole command {s['replay']['command_x_real_time']:.0f}x; "
                 f"compiled {s['replay']['compiled_speedup']:.2f}x its interpreted sources"
@@ -280,6 +284,21 @@ ROWS: dict[str, list[Row]] = {
         ),
     ],
 }
+
+
+def _short_replay(r: Section) -> str:
+    """The short car log's replay; its start-up where the run measured it (since the long log
+    judges the target)."""
+    start = r.get("start_up_cpu_s")
+    start_text = (
+        f"; start-up {1e3 * start:.0f} ms of {1e3 * r['replay_cpu_s']:.0f} ms"
+        if start is not None
+        else ""
+    )
+    return (
+        f"{r['x_real_time_cpu']:.0f}x real time ({r['log_s']:.0f} s of {r['scenario']}, "
+        f"{r['frames_per_s_of_log']:.0f} frames/s of log{start_text})"
+    )
 
 
 def _cell(fn: Callable[[Section], Any], section: Section) -> Any:
