@@ -130,7 +130,7 @@ def run(quick: bool) -> dict[str, Any]:
     results["side_by_side"] = {
         **slice_info,
         "ours_pi_ekf_s": ours_pi, "ours_default_s": ours_default,
-        "default_estimator": default_config.estimator_kind,
+        "default_estimator": default_config.estimator.kind.value,
         "pipeline_s": base_s,
         "speedup_pi_ekf_vs_pipeline": ratio(base_s, ours_pi),
         "speedup_default_vs_pipeline": ratio(base_s, ours_default),

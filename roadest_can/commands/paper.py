@@ -17,8 +17,9 @@ from pathlib import Path
 
 from roadest_can.argtypes import positive_int, seed
 from roadest_can.errors import ConfigError
-from roadest_can.estimators.config import EstimatorConfig, EstimatorKind, PiEkfGains
+from roadest_can.estimators.config import EstimatorConfig, PiEkfGains
 from roadest_can.estimators.ki_table import load_ki_table, write_ki_table
+from roadest_can.estimators.kinds import EstimatorKind
 from roadest_can.experiments.paper import (
     BEYOND,
     COMPARISON_SCENARIOS,

@@ -16,8 +16,9 @@ from pathlib import Path
 
 from roadest_can.argtypes import finite_float, positive_float, positive_int, seed
 from roadest_can.errors import ConfigError
-from roadest_can.estimators.config import EstimatorConfig, EstimatorKind, PiEkfGains, Sensitivity
+from roadest_can.estimators.config import EstimatorConfig, PiEkfGains, Sensitivity
 from roadest_can.estimators.ki_table import write_ki_table
+from roadest_can.estimators.kinds import EstimatorKind
 from roadest_can.experiments.tune_ki import noise_grid, tune_table
 from roadest_can.experiments.tuning import GainSearch
 from roadest_can.outfile import check_outputs

@@ -1,11 +1,15 @@
 """Typed estimator configuration, and the registry that builds an estimator from it.
 
-``kind`` (:class:`EstimatorKind`) selects the estimator: ``change_ekf`` (the default, beyond the
-paper: theta as an EKF state with a CUSUM road-change detector and an innovation-based noise
-estimate, :mod:`roadest_can.estimators.change_ekf`), ``pi_ekf`` (the paper's, with the
-sign-correct integral term by default), ``passivity`` (the reconstructed baseline of the paper's
-ref. [1]), ``augmented_ekf`` (theta as a random-walk state) and ``adaptive_ekf`` (the augmented
-EKF with an innovation-driven theta process noise, :mod:`roadest_can.estimators.adaptive_ekf`).
+``kind`` (:class:`~roadest_can.estimators.kinds.EstimatorKind`) selects the estimator:
+``change_ekf`` (the default, beyond the paper: theta as an EKF state with a CUSUM road-change
+detector and an innovation-based noise estimate, :mod:`roadest_can.estimators.change_ekf`),
+``pi_ekf`` (the paper's, with the sign-correct integral term by default), ``passivity`` (the
+reconstructed baseline of the paper's ref. [1]), ``augmented_ekf`` (theta as a random-walk
+state), ``adaptive_ekf`` (the augmented EKF with an innovation-driven theta process noise,
+:mod:`roadest_can.estimators.adaptive_ekf`), all of one wheel and configured by
+:class:`EstimatorConfig`; and ``vehicle_ekf``, the vehicle estimator of a whole car
+(:mod:`roadest_can.vehicle.estimator`, configured by its ``VehicleEkfConfig``). One registry,
+:data:`FACTORIES`, holds the factory of every kind; :func:`make_estimator` looks it up.
 
 The settings every filter shares (the measurement noise, the model's process noise, theta's
 start and bounds, observability and confidence) are :class:`EstimatorConfig`'s own fields; the
@@ -26,7 +30,7 @@ import enum
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any, TypeVar, overload
 
 from roadest_can.errors import ConfigError
 from roadest_can.estimators.augmented_ekf import AugmentedEkf
@@ -34,30 +38,22 @@ from roadest_can.estimators.base import Estimator
 from roadest_can.estimators.change_ekf import ChangeEkf
 from roadest_can.estimators.consistency import ConsistencyMonitor
 from roadest_can.estimators.ki_table import load_ki_table
+from roadest_can.estimators.kinds import DEFAULT_KIND, ONE_WHEEL_KINDS, EstimatorKind
 from roadest_can.estimators.passivity import PassivityObserver
 from roadest_can.estimators.pi_ekf import PiEkf
 from roadest_can.physics.params import VehicleParams
 from roadest_can.resources import config_path
 from roadest_can.typed_config import build, require_signs
 
+if TYPE_CHECKING:  # the vehicle estimator is imported by its factory only (below)
+    from roadest_can.vehicle.estimator import VehicleEkfConfig, VehicleEstimator
+    from roadest_can.vehicle.profile import VehicleProfile
+
 SOURCE = "estimator config"
 
 
-class EstimatorKind(enum.Enum):
-    """The one-wheel estimators (``estimator.kind``)."""
-
-    CHANGE_EKF = "change_ekf"  #: the default (docs/results/README.md, "Beyond the paper")
-    PI_EKF = "pi_ekf"
-    PASSIVITY = "passivity"
-    AUGMENTED_EKF = "augmented_ekf"
-    ADAPTIVE_EKF = "adaptive_ekf"
-
-
-#: the estimator a config without ``kind`` runs: the one with the best measured theta ISE on
-#: every comparison scenario (``roadest-can paper``, docs/results/README.md)
-DEFAULT_KIND = EstimatorKind.CHANGE_EKF
-#: every kind's name, as written in a config
-KINDS: tuple[str, ...] = tuple(kind.value for kind in EstimatorKind)
+#: every one-wheel kind's name, as written in a config
+KINDS: tuple[str, ...] = tuple(kind.value for kind in ONE_WHEEL_KINDS)
 
 
 class Sensitivity(enum.Enum):
@@ -170,7 +166,8 @@ class ConsistencyChecks:
 
 @dataclass(frozen=True)
 class EstimatorConfig:
-    """All estimator settings; see ``docs/estimators.md`` for what each one does."""
+    """All settings of the one-wheel estimators; see ``docs/estimators.md`` for what each one
+    does (the vehicle estimator's are ``VehicleEkfConfig``)."""
 
     kind: EstimatorKind = DEFAULT_KIND
     noise_variance: float = 0.1  #: R, (rad/s)^2, variance of the omega measurement
@@ -191,6 +188,10 @@ class EstimatorConfig:
     consistency: ConsistencyChecks = field(default_factory=ConsistencyChecks)
 
     def __post_init__(self) -> None:
+        if self.kind.is_vehicle:
+            raise ConfigError(
+                SOURCE, "kind", f"{self.kind.value} is the vehicle estimator's (VehicleEkfConfig)"
+            )
         require_signs(
             SOURCE,
             self,
@@ -294,15 +295,21 @@ def _group_flat_keys(mapping: Any, source: object, prefix: str) -> tuple[Any, di
 
 
 # -- the registry: estimator kind -> factory -------------------------------------------------------
-Factory = Callable[[EstimatorConfig, VehicleParams], Estimator]
-#: the factory of each kind (as cantools' ``factory()`` picks a conversion class)
+#: a one-wheel estimator's factory: its config and the wheel's parameters
+OneWheelFactory = Callable[[EstimatorConfig, VehicleParams], Estimator]
+#: the vehicle estimator's factory: its config and the car's profile
+VehicleFactory = Callable[["VehicleEkfConfig", "VehicleProfile"], "VehicleEstimator"]
+Factory = OneWheelFactory | VehicleFactory
+#: the factory of every kind, the vehicle estimator's included (as cantools' ``factory()``
+#: picks a conversion class); :func:`make_estimator` looks it up
 FACTORIES: dict[EstimatorKind, Factory] = {}
+_F = TypeVar("_F", OneWheelFactory, VehicleFactory)
 
 
-def register(kind: EstimatorKind) -> Callable[[Factory], Factory]:
+def register(kind: EstimatorKind) -> Callable[[_F], _F]:
     """Decorator: ``factory`` builds the estimators of ``kind``."""
 
-    def add(factory: Factory) -> Factory:
+    def add(factory: _F) -> _F:
         FACTORIES[kind] = factory
         return factory
 
@@ -342,9 +349,18 @@ def physical_theta_bounds(
     return dataclasses.replace(config, theta_bounds=(lo, hi), theta0=theta0)
 
 
-def make_estimator(config: EstimatorConfig, params: VehicleParams) -> Estimator:
-    """The estimator selected by ``config.kind``, with its settings."""
-    return FACTORIES[config.kind](config, params)
+@overload
+def make_estimator(config: EstimatorConfig, plant: VehicleParams) -> Estimator: ...
+@overload
+def make_estimator(config: VehicleEkfConfig, plant: VehicleProfile) -> VehicleEstimator: ...
+def make_estimator(
+    config: EstimatorConfig | VehicleEkfConfig, plant: VehicleParams | VehicleProfile
+) -> Estimator | VehicleEstimator:
+    """The estimator selected by ``config.kind``, with its settings: a one-wheel estimator of
+    the wheel ``plant`` (:class:`VehicleParams`), or the vehicle estimator of the car
+    ``plant`` (``VehicleProfile``)."""
+    factory: Callable[..., Estimator | VehicleEstimator] = FACTORIES[config.kind]
+    return factory(config, plant)
 
 
 def _common(c: EstimatorConfig) -> dict[str, Any]:
@@ -435,3 +451,10 @@ def _change_ekf(c: EstimatorConfig, params: VehicleParams) -> Estimator:
         gate_max_s=c.consistency.gate_max_s,
         **_ekf_common(c),
     )
+
+
+@register(EstimatorKind.VEHICLE_EKF)
+def _vehicle_ekf(c: VehicleEkfConfig, profile: VehicleProfile) -> VehicleEstimator:
+    from roadest_can.vehicle.estimator import VehicleEstimator
+
+    return VehicleEstimator(profile, c)

@@ -32,12 +32,12 @@ import numpy as np
 
 from roadest_can.estimators.config import (
     EstimatorConfig,
-    EstimatorKind,
     PiEkfGains,
     Sensitivity,
     make_estimator,
 )
 from roadest_can.estimators.ki_table import KiTable
+from roadest_can.estimators.kinds import EstimatorKind
 from roadest_can.experiments.metrics import RunMetrics
 from roadest_can.experiments.run import EstimateTrace, run_estimator
 from roadest_can.physics.params import VehicleParams, load_vehicle_params

@@ -148,7 +148,7 @@ def estimator_name(config: GatewayConfig) -> str | None:
             return "vehicle"
     except RoadestError:
         pass  # the replay reports it
-    return config.estimator_kind
+    return config.estimator.kind.value
 
 
 def base_row(job: LogJob, error: str | None = None) -> dict[str, Any]:

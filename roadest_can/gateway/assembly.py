@@ -78,7 +78,7 @@ def build_core(config: GatewayConfig) -> GatewayCore | VehicleCore:
         raise ConfigError(
             config.source,
             "estimator.kind",
-            "vehicle_ekf needs a vehicle signal map (inputs.signal_map)",
+            f"{config.estimator.kind.value} needs a vehicle signal map (inputs.signal_map)",
         )
     params = one_wheel_params(vehicle)
     source = f"{config.source}: estimator"
@@ -96,7 +96,7 @@ def _build_vehicle_core(
     config: GatewayConfig, signal_map: VehicleSignalMap, vehicle: str | None
 ) -> VehicleCore:
     from roadest_can.gateway.inputs import build_vehicle_gate
-    from roadest_can.vehicle.estimator import WHEEL_KIND, VehicleEkfConfig, VehicleEstimator
+    from roadest_can.vehicle.estimator import WHEEL_KIND, VehicleEkfConfig
 
     name = vehicle or signal_map.vehicle or "compact_suv"
     profile: VehicleProfile = load_vehicle_profile(name)
@@ -104,7 +104,7 @@ def _build_vehicle_core(
     estimator_config = (
         config.estimator if isinstance(config.estimator, VehicleEkfConfig) else VehicleEkfConfig()
     )
-    estimator = VehicleEstimator(profile, estimator_config)
+    estimator = make_estimator(estimator_config, profile)
     radius = {kind: profile.wheel_radius(wheel) for wheel, kind in WHEEL_KIND.items()}
     gate = build_vehicle_gate(config.inputs, config.source, signal_map, radius.__getitem__)
     return VehicleCore(gate, estimator, profile, config.outputs)

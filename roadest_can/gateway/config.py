@@ -20,6 +20,7 @@ import can
 
 from roadest_can.errors import ConfigError
 from roadest_can.estimators.config import EstimatorConfig
+from roadest_can.estimators.kinds import EstimatorKind
 from roadest_can.protocol.counter import CounterConfig
 from roadest_can.protocol.dbc import cycle_time_s
 from roadest_can.protocol.freshness import FreshnessConfig
@@ -140,9 +141,14 @@ EstimatorSection = EstimatorConfig | VehicleEkfConfig
 
 
 def parse_estimator_section(mapping: Any, source: object, key: str) -> EstimatorSection:
-    """``kind: vehicle_ekf`` is the vehicle estimator's section, any other kind a one-wheel
-    estimator's (:class:`EstimatorConfig`, default kind ``change_ekf``)."""
-    if isinstance(mapping, dict) and mapping.get("kind") == "vehicle_ekf":
+    """The section's typed config, chosen by its ``kind`` (:class:`EstimatorKind`): the vehicle
+    estimator's :class:`VehicleEkfConfig`, else a one-wheel estimator's
+    :class:`EstimatorConfig` (default kind ``change_ekf``; an unknown kind is its error)."""
+    try:
+        kind = EstimatorKind(mapping.get("kind")) if isinstance(mapping, dict) else None
+    except ValueError:
+        kind = None  # not a kind: EstimatorConfig names the key and the kinds there are
+    if kind is not None and kind.is_vehicle:
         return VehicleEkfConfig.from_mapping(mapping, source)
     return EstimatorConfig.from_mapping(mapping, source, key)
 
@@ -161,12 +167,6 @@ class GatewayConfig:
     )
     inputs: InputsConfig = field(default_factory=InputsConfig)
     source: str = "<defaults>"  #: where it was loaded from (for messages)
-
-    @property
-    def estimator_kind(self) -> str:
-        """The estimator's name as the config writes it (``change_ekf``, ``vehicle_ekf``)."""
-        kind = self.estimator.kind
-        return kind.value if isinstance(kind, enum.Enum) else kind
 
     def with_bus(self, spec: str) -> GatewayConfig:
         """Override the bus with ``INTERFACE:CHANNEL`` (``socketcan:vcan0``, ``virtual:demo``)."""

@@ -24,6 +24,7 @@ from typing import Any
 import can
 
 from roadest_can.errors import InvalidInputError
+from roadest_can.estimators.kinds import EstimatorKind
 from roadest_can.frame import Frame
 from roadest_can.gateway.config import OutputConfig
 from roadest_can.gateway.core import (
@@ -157,13 +158,13 @@ class VehicleCore:
     # -- state file -------------------------------------------------------------------------------
     def restore(self, snapshot: dict[str, Any]) -> None:
         """Start from a saved estimate: its confident theta is held until the next one."""
-        if snapshot.get("kind") == "vehicle_ekf":
+        if snapshot.get("kind") == EstimatorKind.VEHICLE_EKF.value:
             lo, hi = self.profile.theta_range
             self._held_theta = min(max(float(snapshot["theta"]), lo), hi)
             self._held_class = classify_theta(self._held_theta, self.profile.tyre.mu_s)
 
     def snapshot(self) -> dict[str, Any] | None:
-        return {"kind": "vehicle_ekf", "theta": self._held_theta}
+        return {"kind": EstimatorKind.VEHICLE_EKF.value, "theta": self._held_theta}
 
     # -- input ------------------------------------------------------------------------------------
     def on_frame(self, frame: can.Message | Frame) -> None:

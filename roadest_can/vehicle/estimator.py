@@ -34,6 +34,7 @@ from typing import Any, TypeVar, cast
 import numpy as np
 
 from roadest_can.errors import ConfigError, InvalidInputError
+from roadest_can.estimators.kinds import EstimatorKind
 from roadest_can.protocol.kinds import InputKind
 from roadest_can.typed_config import build
 from roadest_can.vehicle.profile import GRAVITY_M_S2, TyreParams, VehicleProfile, Wheel
@@ -57,7 +58,7 @@ WHEEL_KIND = {
 class VehicleEkfConfig:
     """Settings of the vehicle estimator (the ``estimator:`` section with ``kind: vehicle_ekf``)."""
 
-    kind: str = "vehicle_ekf"
+    kind: EstimatorKind = EstimatorKind.VEHICLE_EKF
     #: (m/s)^2, wheel-speed noise of one wheel (quantisation 0.01 km/h plus tyre/road jitter)
     wheel_noise_var: float = 4e-4
     #: (m/s^2)^2/s, random-walk density of the accelerometer bias + grade term b
@@ -162,8 +163,8 @@ class VehicleEkfConfig:
     force_offset_tau_s: float = 10.0
 
     def __post_init__(self) -> None:
-        if self.kind != "vehicle_ekf":
-            raise ConfigError("estimator", "kind", f"expected vehicle_ekf, got {self.kind!r}")
+        if self.kind is not EstimatorKind.VEHICLE_EKF:
+            raise ConfigError("estimator", "kind", f"expected vehicle_ekf, got {self.kind.value}")
         if self.grid_points < 8:
             raise ConfigError("estimator", "grid_points", "must be >= 8")
         if not 0.0 < self.confidence_ok < 1.0:

@@ -7,25 +7,39 @@ import pytest
 
 from roadest_can.errors import ConfigError
 from roadest_can.estimators.config import (
-    DEFAULT_KIND,
     FACTORIES,
     FLAT_KEYS,
     EstimatorConfig,
-    EstimatorKind,
     Sensitivity,
     make_estimator,
 )
+from roadest_can.estimators.kinds import DEFAULT_KIND, ONE_WHEEL_KINDS, EstimatorKind
 from roadest_can.gateway.config import load_gateway_config
 from roadest_can.physics.params import load_vehicle_params
 from roadest_can.typed_config import as_mapping
+from roadest_can.vehicle.estimator import VehicleEkfConfig, VehicleEstimator
+from roadest_can.vehicle.profile import load_vehicle_profile
 
 P = load_vehicle_params()
 
 
 def test_every_kind_has_a_factory_that_builds_its_own_estimator():
     assert set(FACTORIES) == set(EstimatorKind)
-    for kind in EstimatorKind:
+    assert set(ONE_WHEEL_KINDS) == set(EstimatorKind) - {EstimatorKind.VEHICLE_EKF}
+    for kind in ONE_WHEEL_KINDS:
         assert make_estimator(EstimatorConfig(kind), P).name == kind.value
+    profile = load_vehicle_profile("compact_suv")
+    config = VehicleEkfConfig(grid_points=9)
+    vehicle = make_estimator(config, profile)
+    assert isinstance(vehicle, VehicleEstimator)
+    assert (vehicle.profile, vehicle.config) == (profile, config)
+
+
+def test_each_typed_config_holds_only_its_own_kinds():
+    with pytest.raises(ConfigError, match="vehicle_ekf is the vehicle estimator's"):
+        EstimatorConfig(EstimatorKind.VEHICLE_EKF)
+    with pytest.raises(ConfigError, match="expected vehicle_ekf, got pi_ekf"):
+        VehicleEkfConfig(kind=EstimatorKind.PI_EKF)
 
 
 def test_the_default_kind_is_the_shipped_configs():
@@ -87,7 +101,13 @@ def test_the_gateway_config_parses_the_estimator_section_once(tmp_path):
     path.write_text("estimator:\n  kind: pi_ekf\n  K_I: 0.02\n")
     config = load_gateway_config(path)
     assert config.estimator == EstimatorConfig(EstimatorKind.PI_EKF).with_pi_ekf(K_I=0.02)
-    assert config.estimator_kind == "pi_ekf"
+    path.write_text("estimator:\n  kind: vehicle_ekf\n  grid_points: 24\n")
+    config = load_gateway_config(path)
+    assert config.estimator == VehicleEkfConfig(grid_points=24)
+    assert config.estimator.kind is EstimatorKind.VEHICLE_EKF
     path.write_text("estimator:\n  kind: vehicle_ekf\n  grid_points: 4\n")
     with pytest.raises(ConfigError, match=r"gw.yaml: estimator.grid_points: must be >= 8"):
+        load_gateway_config(path)
+    path.write_text("estimator:\n  kind: vehicle_ekf\n  change: {}\n")  # a one-wheel group
+    with pytest.raises(ConfigError, match=r"gw.yaml: estimator.change: unknown key"):
         load_gateway_config(path)

@@ -3,7 +3,8 @@ updates have passed, carried through a snapshot taken during it."""
 
 from __future__ import annotations
 
-from roadest_can.estimators.config import EstimatorConfig, EstimatorKind, make_estimator
+from roadest_can.estimators.config import EstimatorConfig, make_estimator
+from roadest_can.estimators.kinds import EstimatorKind
 from roadest_can.physics.params import load_vehicle_params
 
 PARAMS = load_vehicle_params()

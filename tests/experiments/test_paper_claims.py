@@ -9,8 +9,9 @@ from __future__ import annotations
 
 import pytest
 
-from roadest_can.estimators.config import EstimatorConfig, EstimatorKind, PiEkfGains, make_estimator
+from roadest_can.estimators.config import EstimatorConfig, PiEkfGains, make_estimator
 from roadest_can.estimators.ki_table import load_ki_table
+from roadest_can.estimators.kinds import EstimatorKind
 from roadest_can.experiments.run import run_estimator
 from roadest_can.physics.params import load_vehicle_params
 from roadest_can.physics.scenario import load_scenario

@@ -8,8 +8,9 @@ import pytest
 import yaml
 
 from roadest_can.cli import main
-from roadest_can.estimators.config import EstimatorConfig, EstimatorKind, PiEkfGains
+from roadest_can.estimators.config import EstimatorConfig, PiEkfGains
 from roadest_can.estimators.ki_table import load_ki_table
+from roadest_can.estimators.kinds import EstimatorKind
 from roadest_can.experiments.tune_ki import TuneJob, mean_ise, noise_grid, tune_table
 from roadest_can.experiments.tuning import GainSearch
 from roadest_can.physics.params import load_vehicle_params

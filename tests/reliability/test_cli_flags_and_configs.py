@@ -73,7 +73,20 @@ BAD_CONFIGS = {
     "receive mode": ("bus:\n  receive: poll\n", "bus.receive: 'poll' is not one of: loop, thread"),
     "estimator kind": (
         "estimator:\n  kind: ukf\n",
-        "estimator.kind: 'ukf' is not one of: change_ekf, pi_ekf, passivity, augmented_ekf",
+        "estimator.kind: 'ukf' is not one of: change_ekf, pi_ekf, passivity, augmented_ekf, "
+        "adaptive_ekf, vehicle_ekf",
+    ),
+    "vehicle estimator value": (
+        "estimator:\n  kind: vehicle_ekf\n  grid_points: 4\n",
+        "estimator.grid_points: must be >= 8",
+    ),
+    "vehicle estimator typo": (
+        "estimator:\n  kind: vehicle_ekf\n  K_I: 0.01\n",
+        "estimator.K_I: unknown key",
+    ),
+    "vehicle estimator on one wheel": (
+        "estimator:\n  kind: vehicle_ekf\n",
+        "estimator.kind: vehicle_ekf needs a vehicle signal map",
     ),
     "estimator flat key": ("estimator:\n  K_I: -1\n", "estimator.K_I: must be > 0"),
     "estimator group": (
