@@ -42,7 +42,7 @@ from roadest_can.errors import BusError, ConfigError, FrameError, InputFileError
 from roadest_can.frame import Frame
 from roadest_can.outfile import AtomicFile, check_outputs
 from roadest_can.protocol.codec import STATUS_COUNT_MODULUS, decode_frame
-from roadest_can.protocol.dbc import frame_id
+from roadest_can.protocol.dbc import cycle_time_s, frame_id
 from roadest_can.protocol.socket_queue import enlarge_receive_queue
 from roadest_can.protocol.status import Status
 from roadest_can.scoring import CarEstimate, CarScore, CarScorer, CarTruth, Score, ThetaScorer
@@ -91,7 +91,10 @@ class ScoreCollector:
     first_truth_s: float | None = None
     last_truth_s: float | None = None
     #: (time, ``overruns``) of each EstimatorStatus: the RoadEstimate cycles the gateway skipped
+    #: (an 8-bit count: :meth:`skipped_between` unwraps it)
     status_skips: list[tuple[float, int]] = field(default_factory=list)
+    #: s, the gateway's RoadEstimate cycle (the DBC's GenMsgCycleTime): what unwraps ``overruns``
+    estimate_period_s: float = field(default_factory=lambda: cycle_time_s("RoadEstimate"))
     #: RoadEstimate frames missing between two received ones, by their E2E counter (lost between
     #: the gateway's send and this receiver: the bus or a full receive queue)
     estimates_lost: int = 0
@@ -146,28 +149,46 @@ class ScoreCollector:
         return self.scorer.score(self.first_truth_s, self.last_truth_s)
 
     def estimates_skipped(self) -> int:
-        """RoadEstimate cycles the gateway reported skipped (EstimatorStatus ``overruns``,
-        modulo 256, differences of consecutive frames) between the first and the last
-        EstimatorStatus while the truth was on the bus."""
+        """RoadEstimate cycles the gateway reported skipped (EstimatorStatus ``overruns``)
+        between the first and the last EstimatorStatus while the truth was on the bus."""
         lo = self.first_truth_s if self.first_truth_s is not None else -math.inf
         hi = self.last_truth_s if self.last_truth_s is not None else math.inf
-        counts = [n for t, n in self.status_skips if lo <= t <= hi]
-        return sum((b - a) % STATUS_COUNT_MODULUS for a, b in itertools.pairwise(counts))
+        return self.skipped_between([(t, n) for t, n in self.status_skips if lo <= t <= hi])
+
+    def skipped_between(self, statuses: list[tuple[float, int]]) -> int:
+        """The cycles skipped from the first to the last of ``statuses`` ((time, ``overruns``)
+        of EstimatorStatus frames in the order received), summed over consecutive pairs.
+
+        ``overruns`` is a free-running count modulo 256, so a pair gives its difference modulo
+        256 only. A stall longer than 255 cycles between two status frames (a starved gateway
+        sends neither) adds a multiple of 256 that the pair alone cannot tell: it is the one
+        that brings the pair's books nearest to balance (docs/gateway.md, the output rule):
+        the cycles between the two frames, (t_b - t_a) / period, are the RoadEstimates
+        received between them plus those skipped. Right while the books are out by less than
+        128 cycles for other reasons (the frames' lateness, RoadEstimates lost on the way)."""
+        times = sorted(self._estimate_times)
+        total = 0
+        for (t_a, n_a), (t_b, n_b) in itertools.pairwise(statuses):
+            step = (n_b - n_a) % STATUS_COUNT_MODULUS
+            received = bisect.bisect_right(times, t_b) - bisect.bisect_right(times, t_a)
+            unexplained = (t_b - t_a) / self.estimate_period_s - received - step
+            wraps = max(0, round(unexplained / STATUS_COUNT_MODULUS))
+            total += step + wraps * STATUS_COUNT_MODULUS
+        return total
 
     def output_accounting(self) -> dict[str, float]:
         """The gateway's RoadEstimate cycles between its first and last EstimatorStatus seen:
         ``received`` (RoadEstimates after the first status frame, up to the last) and
-        ``skipped`` (the status frames' count of skipped cycles over the same span). By the
-        gateway's output rule they add up to ``span_s`` / period, up to the difference of the
-        two status frames' lateness (docs/gateway.md)."""
+        ``skipped`` (the status frames' count of skipped cycles over the same span,
+        :meth:`skipped_between`). By the gateway's output rule they add up to ``span_s`` /
+        period, up to the difference of the two status frames' lateness (docs/gateway.md)."""
         if len(self.status_skips) < 2:
             return {"span_s": 0.0, "received": 0, "skipped": 0}
         first, last = self.status_skips[0][0], self.status_skips[-1][0]
-        counts = [n for _, n in self.status_skips]
         return {
             "span_s": last - first,
             "received": sum(1 for t in self._estimate_times if first < t <= last),
-            "skipped": sum((b - a) % STATUS_COUNT_MODULUS for a, b in itertools.pairwise(counts)),
+            "skipped": self.skipped_between(self.status_skips),
         }
 
     def car_score(self) -> CarScore | None:

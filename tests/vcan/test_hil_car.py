@@ -252,8 +252,9 @@ def test_car_ecu_vehicle_gateway_and_scorer_on_vcan(procs, tmp_path, tmp_path_fa
     # their count is the time between the two (receive times) over the period, give or take
     # the two ticks' lateness (at most late_max). Nothing sent is lost on the way: the
     # recording holds every RoadEstimate the gateway counted sent. (The scorer's own books
-    # from EstimatorStatus cannot be used here: its ``overruns`` signal is 8 bits, and a stall
-    # of more than 255 cycles between two EstimatorStatus frames wraps it; docs/vehicle.md.)
+    # from EstimatorStatus unwrap its 8-bit ``overruns`` by this same rule, docs/protocol.md,
+    # so in a stall of more than 255 cycles they would check nothing more: the gateway's own
+    # count is checked here instead.)
     late_max_s = float(stopped_stats["late_max"].removesuffix("us")) * 1e-6
     sent = [t for t, _, _, _ in live_outputs(recording)]
     estimates, skipped = int(stopped_stats["estimates"]), int(stopped_stats["skipped"])
