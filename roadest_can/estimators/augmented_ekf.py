@@ -72,15 +72,7 @@ class AugmentedEkf:
     def reset(
         self, t_s: float, omega_rad_s: float, theta: float | None = None, v_m_s: float | None = None
     ) -> None:
-        t, v, w, th = reset_values(
-            t_s,
-            omega_rad_s,
-            theta,
-            v_m_s,
-            wheel_radius_m=self.params.r,
-            theta0=self.theta0,
-            theta_bounds=self.theta_bounds,
-        )
+        t, v, w, th = reset_values(self, t_s, omega_rad_s, theta, v_m_s)
         self._t = t
         self._t_meas = t
         self._t_reset = t

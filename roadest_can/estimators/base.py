@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from roadest_can.errors import InvalidInputError
-from roadest_can.estimators.interface import Estimator
+from roadest_can.estimators.interface import Estimator, ResetSettings
 
 __all__ = [
     "Estimator",
@@ -41,22 +41,21 @@ def finite(name: str, value: float) -> float:
 
 
 def reset_values(
+    estimator: ResetSettings,
     t_s: float,
     omega_rad_s: float,
     theta: float | None,
     v_m_s: float | None,
-    *,
-    wheel_radius_m: float,
-    theta0: float,
-    theta_bounds: tuple[float, float],
 ) -> tuple[float, float, float, float]:
-    """Validated ``(t, v, omega, theta)`` of a ``reset``: ``v = r*omega`` unless given, theta
-    (``theta0`` unless given) clamped to its bounds; InvalidInputError for a bad number."""
+    """Validated ``(t, v, omega, theta)`` of ``estimator.reset(t_s, omega_rad_s, theta,
+    v_m_s)``: ``v = r*omega`` unless given, theta (``theta0`` unless given) clamped to
+    ``theta_bounds``; InvalidInputError for a bad number. Every one-wheel estimator's reset
+    starts here."""
     t = finite("reset: t_s", t_s)
     w = finite("reset: omega_rad_s", omega_rad_s)
-    th = theta0 if theta is None else finite("reset: theta", theta)
-    v = wheel_radius_m * w if v_m_s is None else finite("reset: v_m_s", v_m_s)
-    lo, hi = theta_bounds
+    th = estimator.theta0 if theta is None else finite("reset: theta", theta)
+    v = estimator.params.r * w if v_m_s is None else finite("reset: v_m_s", v_m_s)
+    lo, hi = estimator.theta_bounds
     return t, v, w, min(max(th, lo), hi)
 
 

@@ -132,15 +132,7 @@ class ChangeEkf(WheelSpeedEkf):
     def reset(
         self, t_s: float, omega_rad_s: float, theta: float | None = None, v_m_s: float | None = None
     ) -> None:
-        t, v, w, th = reset_values(
-            t_s,
-            omega_rad_s,
-            theta,
-            v_m_s,
-            wheel_radius_m=self.params.r,
-            theta0=self.theta0,
-            theta_bounds=self.theta_bounds,
-        )
+        t, v, w, th = reset_values(self, t_s, omega_rad_s, theta, v_m_s)
         self._r = self.noise_variance  #: (rad/s)^2, the R in use
         self._start(t, (v, w, 0.0), th, self.p0[1] + self._r)
         self._P = self._prior_covariance(self.p_theta0)

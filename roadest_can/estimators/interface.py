@@ -9,9 +9,12 @@ measurement. A bad number (NaN, inf, time going backwards) raises
 
 from __future__ import annotations
 
-from typing import Any, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from roadest_can.physics.params import VehicleParams
 
 
 @runtime_checkable
@@ -74,3 +77,17 @@ class DiagnosedEstimator(Estimator, Protocol):
 
     @property
     def gated(self) -> bool: ...  # the last sample failed the chi-square gate
+
+
+class ResetSettings(Protocol):
+    """What a one-wheel estimator's ``reset`` reads of it
+    (:func:`roadest_can.estimators.base.reset_values`): the wheel, theta's start and bounds."""
+
+    @property
+    def params(self) -> VehicleParams: ...  # the wheel: its radius r [m] gives v = r*omega
+
+    @property
+    def theta0(self) -> float: ...  # theta of a reset without one
+
+    @property
+    def theta_bounds(self) -> tuple[float, float]: ...  # theta is clamped to these

@@ -144,15 +144,7 @@ class PiEkf(WheelSpeedEkf):
     def reset(
         self, t_s: float, omega_rad_s: float, theta: float | None = None, v_m_s: float | None = None
     ) -> None:
-        t, v, w, th = reset_values(
-            t_s,
-            omega_rad_s,
-            theta,
-            v_m_s,
-            wheel_radius_m=self.params.r,
-            theta0=self.theta0,
-            theta_bounds=self.theta_bounds,
-        )
+        t, v, w, th = reset_values(self, t_s, omega_rad_s, theta, v_m_s)
         lo, hi = self.theta_bounds
         self._start(t, (v, w, 0.0), th, self.p0[1] + self.noise_variance)
         self._P: Sym3 = (self.p0[0], 0.0, 0.0, self.p0[1], 0.0, self.p0[2])

@@ -13,9 +13,11 @@ from roadest_can.commands.score import ScoreCollector
 from roadest_can.gateway.assembly import build_core
 from roadest_can.gateway.config import load_gateway_config
 from roadest_can.protocol.codec import STATUS_COUNT_MODULUS, Encoder
+from roadest_can.protocol.dbc import frame_id
 
 T0_S = 1_700_000_000.0
-ESTIMATE_ID = 0x300
+ESTIMATE_ID = frame_id("RoadEstimate")
+STATUS_ID = frame_id("EstimatorStatus")
 
 
 def run_gateway(stalls: dict[int, float], ticks: int = 3_000) -> tuple[list[can.Message], int]:
@@ -48,7 +50,7 @@ def test_a_stall_longer_than_the_counter_is_counted_whole(stall_s: float) -> Non
     assert skipped == round(stall_s / 0.010) + 2  # the stall's cycles and the 35 ms hiccup's 3
     assert books(frames)["skipped"] == skipped
     # the status frames' differences modulo 256 alone miss the wraps (what the books were)
-    counts = [int(m.data[4]) for m in frames if m.arbitration_id == 0x301]
+    counts = [int(m.data[4]) for m in frames if m.arbitration_id == STATUS_ID]
     by_difference = sum((b - a) % STATUS_COUNT_MODULUS for a, b in itertools.pairwise(counts))
     assert (by_difference != skipped) == (stall_s > 2.55)
 
