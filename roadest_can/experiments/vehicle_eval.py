@@ -20,6 +20,7 @@ from roadest_can.carsim.traffic import generate
 from roadest_can.gateway.config import OutputConfig
 from roadest_can.gateway.vehicle_core import VehicleCore
 from roadest_can.protocol.codec import decode_frame
+from roadest_can.protocol.dbc import cycle_time_s, frame_id
 from roadest_can.protocol.signal_map import VehicleSignalMap, load_any_signal_map
 from roadest_can.protocol.status import Status
 from roadest_can.protocol.vehicle_gate import VehicleGate
@@ -29,9 +30,9 @@ from roadest_can.vehicle.estimator import WHEEL_KIND, VehicleEkfConfig, VehicleE
 from roadest_can.vehicle.profile import VehicleProfile
 
 RAV4_MAP = data_root() / "configs" / "signal_maps" / "toyota_rav4_2019.yaml"
-TRUTH_CAR_ID = 0x7F1
-TRUTH_TYRE_ID = 0x7F2
-OUTPUT_PERIOD_S = 0.01  #: RoadEstimate period of the gateway's default OutputConfig
+TRUTH_CAR_ID = frame_id("SimTruthCar")
+TRUTH_TYRE_ID = frame_id("SimTruthTyre")
+OUTPUT_PERIOD_S = cycle_time_s("RoadEstimate")  #: the gateway's default OutputConfig's period
 
 
 @dataclass
