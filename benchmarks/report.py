@@ -270,9 +270,48 @@ def _met(flag: bool | None) -> str:
     return "" if flag is None else ("yes" if flag else "**no**")
 
 
+#: s, the hour's replay budget, and the least speed-up over the python-can + cantools +
+#: filterpy pipeline (issue 12)
+HOUR_BUDGET_S = 36.0
+PIPELINE_X = 5.0
+
+
+def _compile_rows(section: Section, sections: dict[str, Section]) -> Iterator[str]:
+    """One row a set of compiled modules (``benchmarks/compile_sets.py``): the one-wheel and the
+    car replay's CPU, and the hour's replay at the set's ratio to the build as it is (the
+    replay section's generated hour times that ratio)."""
+    replay = sections.get("replay", {})
+    hour_s = replay.get("long_log", {}).get("cpu_s")
+    pipeline_x = replay.get("side_by_side", {}).get("speedup_default_vs_pipeline")
+    car_s = section.get("car_log_s")
+    for label, s in section.get("sets", {}).items():
+        ratio = s["ratio_to_as_built"]
+        value = f"{s['replay_cpu_s']:.2f} s ({ratio:.2f}x as built)"
+        if hour_s is not None:
+            value += f"; the hour at that ratio {hour_s * ratio:.1f} s"
+        if pipeline_x is not None:
+            value += f", {pipeline_x / ratio:.1f}x the pipeline"
+        baseline = ""
+        if "car_replay_cpu_s" in s:
+            baseline = f"car log {s['car_replay_cpu_s']:.2f} s ({s['car_ratio_to_as_built']:.2f}x)"
+            if car_s:
+                baseline += f", {car_s / s['car_replay_cpu_s']:.0f}x real time"
+        met = ""
+        if hour_s is not None and pipeline_x is not None:
+            met = _met(hour_s * ratio <= HOUR_BUDGET_S and pipeline_x / ratio >= PIPELINE_X)
+        yield (
+            f"| compiled: {label} ({s['modules']} modules), replay command CPU, "
+            f"{section['log_s']:.0f} s one-wheel log | {value} | {baseline} | "
+            f"≤ {HOUR_BUDGET_S:.0f} s the hour, ≥ {PIPELINE_X:.0f}x the pipeline | {met} |"
+        )
+
+
 def _rows(results: dict[str, Any]) -> Iterator[str]:
     sections: dict[str, Section] = results.get("sections", {})
     for name, section in sections.items():
+        if name == "compile":
+            yield from _compile_rows(section, sections)
+            continue
         rows = ROWS.get(name)
         if rows is None:  # a section without a curated table: its targets as recorded
             for key, value in section.items():
