@@ -363,7 +363,7 @@ class VehicleCore:
         else:
             if not est.excited(t_s):
                 excitation = Status.LOW_EXCITATION
-            elif est.confidence < est.config.confidence_ok:
+            elif est.evidence_stale() or not est.class_settled():
                 excitation = Status.CONVERGING
             else:
                 excitation = Status.OK

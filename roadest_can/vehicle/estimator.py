@@ -142,8 +142,15 @@ class VehicleEkfConfig:
     calib_tau_s: float = 20.0
     #: class probability needed for status OK
     confidence_ok: float = 0.8
+    #: and at most this probability on the classes two or more steps from it (a class one
+    #: step off is an error of degree; two steps, DRY for SNOW, is a different road)
+    far_class_max: float = 0.02
     #: s, excitation seen within this window keeps the estimate "excited"
     excitation_hold_s: float = 2.0
+    #: nats: an update in the hold whose frames separate no two classes' best fits by this
+    #: much could not have shown a change of road (every class fits them alike): the hold
+    #: ends, the class waits for excitation of its own (a tenth of excitation_nats)
+    hold_support_nats: float = 0.2
     #: windowed NIS of the force likelihood: samples and the mean above which the model misfits
     nis_window: int = 200
     nis_max: float = 4.0
@@ -431,6 +438,10 @@ class _Posterior:
                 road_class, confidence = c, prob
         self.road_class = road_class
         self.confidence = confidence
+        #: the probability of the classes two or more steps from the reported one
+        self.far_probability = sum(
+            p for c, p in self.probabilities.items() if abs(c.value - road_class.value) >= 2
+        )
         # theta's posterior mean within the most probable class
         rows = grid.rows(road_class)
         mass = 0.0
@@ -509,6 +520,11 @@ class VehicleEstimator:
         #: (t, slip, mu) of the recent frames that the averages did not agree with
         self._unsteady: list[tuple[float, float, float]] = []
         self._theta_dt = 0.0  # s since the last grid update
+        #: s, the first frame since the last grid update that the grid has not tested (a
+        #: transient outside the averages, a speed in doubt); None: every frame is tested
+        self._untested_since: float | None = None
+        #: an update in the excitation hold fitted every class alike (hold_support_nats)
+        self._hold_ended = False
         self.brake_signal_ok = True
         self.accel_ok = True
         self._started = False
@@ -597,6 +613,17 @@ class VehicleEstimator:
     def confidence(self) -> float:
         return self._posterior().confidence
 
+    @property
+    def far_probability(self) -> float:
+        """Probability of the classes two or more steps from the reported class."""
+        return self._posterior().far_probability
+
+    def class_settled(self) -> bool:
+        """The class is probable enough to be claimed: ``confidence_ok``, and the classes two
+        or more steps away below ``far_class_max``."""
+        cfg = self.config
+        return self.confidence >= cfg.confidence_ok and self.far_probability <= cfg.far_class_max
+
     def excited(self, t_s: float) -> bool:
         """Excitation within ``excitation_hold_s`` that supports the class reported now: the
         class the posterior gave right after the last exciting update. The frames of the hold
@@ -604,11 +631,18 @@ class VehicleEstimator:
         that they favour waits for excitation of its own."""
         cfg = self.config
         last = self.last_excited_s
-        if last is None or t_s - last > cfg.excitation_hold_s:
+        if last is None or t_s - last > cfg.excitation_hold_s or self._hold_ended:
             return False
         if self._change_cusum > cfg.change_suspect_share * cfg.change_nats:
             return False  # the latest updates say the road may have changed under the class
         return self.excited_class is None or self.road_class is self.excited_class
+
+    def evidence_stale(self) -> bool:
+        """Frames have arrived that the grid has not tested against the class (a transient
+        that the averages do not agree with, a speed in doubt while every reference wheel fails
+        its gate): the class rests on evidence older than the data, and a road that changed
+        with those frames would still be reported (the status leaves OK until they are tested)."""
+        return self._untested_since is not None
 
     @property
     def model_fits(self) -> bool:
@@ -713,6 +747,8 @@ class VehicleEstimator:
         doubt = doubt and all(w in self.rejected_wheels for w in present)
         if v >= cfg.min_speed_m_s and not doubt:
             self._update_theta(wheels, dt)
+        elif doubt and self._untested_since is None:
+            self._untested_since = t_s
 
     # ------------------------------------------------------------------ parts
     def _predict(self, dt: float, accel: float | None) -> None:
@@ -967,6 +1003,27 @@ class VehicleEstimator:
         self.counters.surface_changes += 1
         return True
 
+    def _contradicts_class(self, v_r: float, v_w: float, mu: float, n_wheels: int) -> bool:
+        """A frame that the grid does not take (a transient outside the averages) tested alone
+        against the reported class: True when the class's best cell fits it worse than the
+        chi-square gate (``-2 log L > chi2_gate``) or another class's best cell fits it better by
+        ``excitation_nats``. A slip ramp at the peak (traction control on ice) fits its class;
+        the frames of a tyre meeting a new road (the slip of the old road at the force of the
+        new one, or the reverse) fit it no more."""
+        cfg = self.config
+        grid = self._grid
+        loglik, _, _ = grid.likelihood(
+            v_r, v_w, mu, cfg.wheel_noise_var / n_wheels, self.profile.tyre, cfg.mu_noise_std**2
+        )
+        per_cell: list[float] = loglik.max(axis=1).tolist()
+        per_class = [max(per_cell[rows], default=-math.inf) for _, rows in grid.class_rows]
+        finite = [x for x in per_class if x > -math.inf]
+        if finite and max(finite) - min(finite) < cfg.hold_support_nats:
+            self._hold_ended = True  # it fits every class alike: a change would not show
+        reported = max(per_cell[grid.rows(self.road_class)], default=-math.inf)
+        best = max(per_cell)
+        return -2.0 * reported > cfg.chi2_gate or best - reported > cfg.excitation_nats
+
     def _update_theta(self, wheels: dict[Wheel, float], dt: float) -> None:
         cfg = self.config
         grid = self._grid
@@ -1000,6 +1057,11 @@ class VehicleEstimator:
         steady = _agrees(slip_now, mu_meas, sm[0], sm[1])
         if not steady and not self._new_steady_state(slip_now, mu_meas, sm):
             self._theta_dt += dt
+            if self._contradicts_class(slip_now * abs(v_w_now), v_w_now, mu_meas, len(axle)):
+                if self._untested_since is None:
+                    self._untested_since = self.t_s
+            else:
+                self._untested_since = None
             return
         if steady:
             self._unsteady.clear()
@@ -1009,6 +1071,7 @@ class VehicleEstimator:
         if self._theta_dt < cfg.theta_update_s:
             return
         dt, self._theta_dt = self._theta_dt, 0.0
+        self._untested_since = None
         alpha = min(1.0, dt / cfg.correlation_s)
         # random walks: theta (the road) fast, the nuisances (the car) slowly
         grid.weights = grid.mixed(
@@ -1051,8 +1114,12 @@ class VehicleEstimator:
         per_cell: list[float] = loglik.max(axis=1).tolist()
         per_class = [max(per_cell[rows], default=-math.inf) for _, rows in grid.class_rows]
         finite = [x for x in per_class if x > -np.inf]
-        if finite and max(finite) - min(finite) > cfg.excitation_nats:
+        spread = max(finite) - min(finite) if finite else 0.0
+        if spread > cfg.excitation_nats:
             self.last_excited_s = self.t_s
+            self._hold_ended = False
+        elif spread < cfg.hold_support_nats:
+            self._hold_ended = True
         # Residuals of neighbouring frames are correlated (tyre, road texture, driveline
         # oscillation, model error): at most one independent sample per ``correlation_s``, so
         # a frame's likelihood counts with weight dt / correlation_s (tempering); else a tiny
