@@ -11,7 +11,8 @@ import pytest
 
 from foreign_car.bus import RAV4_DBC, ROADEST_DBC, road_class, toyota_checksum
 from foreign_car.car import Cycle, Phase
-from foreign_car.check import run_case, simulate
+from foreign_car.check import read_estimates, replay, run_case, simulate
+from foreign_car.cycles import CYCLES
 from foreign_car.tyre import TYRE_SETS
 from roadest_can.protocol.checksum import make_checksum
 from roadest_can.vehicle import road_class as project_classes
@@ -68,9 +69,11 @@ def test_the_estimator_is_honest_on_the_foreign_ice_patch(tmp_path: Path) -> Non
     assert result["dry_on_low_ok_s"] == 0.0
     (detect,) = result["detect_s"]
     assert detect is not None and detect <= 3.0
-    # ICE claimed with OK for at least half the time on the ice, not a blip (before the theta
-    # range reached mu_max 0.05 the ice rested on its limit and was OK 4.5 of its 9.3 s)
-    assert result["right_ok_s"] >= 0.5 * result["true_class_s"]["ICE"]
+    # ICE claimed with OK for a fifth of the time on the ice at least, not a blip (before the
+    # theta range reached mu_max 0.05 the ice rested on its limit and was OK 4.5 of its 9.3 s;
+    # 4.7 s with the 2 s excitation hold kept through the frames between two traction-control
+    # cycles, 2.6 s now that an update which fits every class alike ends the hold)
+    assert result["right_ok_s"] >= 0.2 * result["true_class_s"]["ICE"]
     assert result["v_rel_rms"] < 0.02
     roadest = cantools.database.load_file(str(ROADEST_DBC))
     status = roadest.get_message_by_name("EstimatorStatus")
@@ -81,3 +84,22 @@ def test_the_estimator_is_honest_on_the_foreign_ice_patch(tmp_path: Path) -> Non
             last = status.decode(bytes.fromhex(data))
     assert last is not None
     assert last["rejected_format"] == 0 and last["rejected_e2e"] == 0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("tyres", sorted(TYRE_SETS))
+def test_ice_is_not_kept_ok_on_the_dry_road_after_the_patch(tyres: str, tmp_path: Path) -> None:
+    """Seeded, the check's ``ice_patch`` cycle (traction control across the end of the ice):
+    from the first output tick after the front axle reaches the dry road (one tick's frames
+    predate it) no estimate is OK with SNOW or ICE. Before the frames of the exit (a transient
+    that the grid did not take, then near-zero slip that fits every class) ended the claim, ICE
+    was kept with OK 0.36 s (slope) and 0.28 s (table) on the dry road."""
+    bus = simulate(CYCLES["ice_patch"], TYRE_SETS[tyres], 1)
+    log, out = tmp_path / "ice_patch.log", tmp_path / "ice_patch_est.log"
+    bus.write(log)
+    replay(log, out)
+    on_ice = [s.t_s for s in bus.truth if s.road_class == 3]
+    exit_s = next(s.t_s for s in bus.truth if s.t_s > on_ice[-1])
+    after = [e for e in read_estimates(out) if exit_s + 0.011 <= e.t_s <= exit_s + 5.0]
+    assert len(after) > 400
+    assert [e.t_s for e in after if e.status == 0 and e.road_class >= 2] == []
