@@ -361,7 +361,7 @@ class VehicleCore:
         if not est._started:
             status = worst(input_status, Status.CONVERGING)
         else:
-            if not est.excited(t_s):
+            if not est.excited(t_s) or est.dry_unproven():
                 excitation = Status.LOW_EXCITATION
             elif est.evidence_stale() or not est.class_settled():
                 excitation = Status.CONVERGING

@@ -37,7 +37,7 @@ from roadest_can.errors import ConfigError, InvalidInputError
 from roadest_can.protocol.kinds import InputKind
 from roadest_can.typed_config import build
 from roadest_can.vehicle.profile import GRAVITY_M_S2, TyreParams, VehicleProfile, Wheel
-from roadest_can.vehicle.road_class import RoadClass, classify_theta
+from roadest_can.vehicle.road_class import MU_DRY_MIN, RoadClass, classify_theta
 
 _T = TypeVar("_T")
 
@@ -525,6 +525,9 @@ class VehicleEstimator:
         self._untested_since: float | None = None
         #: an update in the excitation hold fitted every class alike (hold_support_nats)
         self._hold_ended = False
+        #: s, the last grid update whose averaged friction used proves a dry road model-free
+        #: (:meth:`class_settled`); None: none since the hold or the road last changed
+        self._dry_proven_s: float | None = None
         self.brake_signal_ok = True
         self.accel_ok = True
         self._started = False
@@ -623,6 +626,21 @@ class VehicleEstimator:
         or more steps away below ``far_class_max``."""
         cfg = self.config
         return self.confidence >= cfg.confidence_ok and self.far_probability <= cfg.far_class_max
+
+    def dry_unproven(self) -> bool:
+        """DRY is reported, but the friction used on the measured axle (averaged) has not
+        reached the DRY band (``MU_DRY_MIN``) within the excitation hold: the excitation cannot
+        tell DRY from WET (status LOW_EXCITATION). Below the band DRY is the tyre model's
+        extrapolation, and the LuGre steady state ``1/mu = theta/g + 1/(f C0 s)`` is a
+        hyperbola that approaches its asymptote ``g/theta`` slowly (at three times the slip
+        where its initial slope meets mu_max it gives 75 % of it) while a real tyre's curve
+        peaks: a Magic Formula tyre at its peak on a wet road of 0.7 read as mu_max 0.9-1.1.
+        The model reads a peaked tyre's mu_max high, never low, so a claim of a lower class
+        keeps its meaning (the truth's class or the one above it); only DRY needs this."""
+        if self.road_class is not RoadClass.DRY:
+            return False
+        proven, t = self._dry_proven_s, self.t_s
+        return proven is None or t is None or t - proven > self.config.excitation_hold_s
 
     def excited(self, t_s: float) -> bool:
         """Excitation within ``excitation_hold_s`` that supports the class reported now: the
@@ -1003,6 +1021,20 @@ class VehicleEstimator:
         self.counters.surface_changes += 1
         return True
 
+    def _reference_slip_var(self, speed: float) -> float:
+        """(m/s)^2: while every wheel is braked the reference wheels slip too, and the slip of
+        the measured axle is measured against them: their slip is only predicted (``mu / C0``
+        with the profile's stiffness, ``slip_model_rel`` of it uncertain, as in the speed
+        filter's R), and that uncertainty is the measured slip's. At an ABS slip of 10 % it is
+        small; at a moderate braking (0.7 % of slip at mu 0.3) it is half the slip, and the
+        frames no longer tell the classes apart by the curve's shape. Outside a braking the
+        reference wheels roll free: 0."""
+        if not self.braking:
+            return 0.0
+        refs = self.reference_wheels
+        s_ref = sum(abs(self.wheels[w].mu) for w in refs) / len(refs) / self.c0
+        return (self.config.slip_model_rel * s_ref * speed) ** 2
+
     def _contradicts_class(self, v_r: float, v_w: float, mu: float, n_wheels: int) -> bool:
         """A frame that the grid does not take (a transient outside the averages) tested alone
         against the reported class: True when the class's best cell fits it worse than the
@@ -1020,6 +1052,7 @@ class VehicleEstimator:
         finite = [x for x in per_class if x > -math.inf]
         if finite and max(finite) - min(finite) < cfg.hold_support_nats:
             self._hold_ended = True  # it fits every class alike: a change would not show
+            self._dry_proven_s = None
         reported = max(per_cell[grid.rows(self.road_class)], default=-math.inf)
         best = max(per_cell)
         return -2.0 * reported > cfg.chi2_gate or best - reported > cfg.excitation_nats
@@ -1086,6 +1119,7 @@ class VehicleEstimator:
         # nuisance's to explain; counted per frame its variance (larger for the steep curve of
         # a dry road) would tilt every frame towards the flat curves of a slippery one
         var_vr = cfg.wheel_noise_var / len(axle) * alpha / (2.0 - alpha)
+        var_vr += self._reference_slip_var(abs(v_w))
         # No -log(r)/2 term: r differs across the grid only through the slip noise, and that
         # normaliser is the errors-in-variables tilt again (a steep curve's wider predictive
         # costs it a little in every frame); with the slip averaged it is not information
@@ -1099,6 +1133,7 @@ class VehicleEstimator:
             grid.weights = w = grid.fresh()
             self.last_excited_s = None
             self.excited_class = None
+            self._dry_proven_s = None
         # windowed NIS of the posterior predictive: does the model fit the data at all?
         mu_flat = mu_pred.ravel()
         mean = float(np.dot(w, mu_flat))
@@ -1120,6 +1155,9 @@ class VehicleEstimator:
             self._hold_ended = False
         elif spread < cfg.hold_support_nats:
             self._hold_ended = True
+            self._dry_proven_s = None
+        if abs(mu_meas) >= MU_DRY_MIN:
+            self._dry_proven_s = self.t_s
         # Residuals of neighbouring frames are correlated (tyre, road texture, driveline
         # oscillation, model error): at most one independent sample per ``correlation_s``, so
         # a frame's likelihood counts with weight dt / correlation_s (tempering); else a tiny
