@@ -362,9 +362,9 @@ class VehicleCore:
         if not est._started:
             status = worst(input_status, Status.CONVERGING)
         else:
-            if not est.excited(t_s):
+            if not est.excited(t_s) or est.dry_unproven():
                 excitation = Status.LOW_EXCITATION
-            elif est.confidence < est.config.confidence_ok:
+            elif est.evidence_stale() or not est.class_settled():
                 excitation = Status.CONVERGING
             else:
                 excitation = Status.OK
