@@ -3,6 +3,8 @@ output to the same sources run interpreted (roadest_can/buildinfo.py)."""
 
 from __future__ import annotations
 
+import csv
+import io
 import json
 import os
 import pickle
@@ -113,22 +115,26 @@ def test_compiled_vehicle_replay_equals_the_interpreted_sources(
     reference = buildinfo.interpreted_copy(tmp_path / "pure")
     outputs = {}
     for label, env_path in (("compiled", None), ("interpreted", reference)):
-        out, csv = tmp_path / f"{label}.log", tmp_path / f"{label}.csv"
+        out, csv_path = tmp_path / f"{label}.log", tmp_path / f"{label}.csv"
         env = dict(os.environ, ROADEST_CAN_DATA=str(data_root()))
         if env_path is not None:
             env["PYTHONPATH"] = str(env_path)
         subprocess.run(
             [sys.executable, "-m", "roadest_can", "replay", str(car_log), "--out", str(out),
-             "--csv", str(csv), "--signal-map",
+             "--csv", str(csv_path), "--signal-map",
              str(REPO / "configs" / "signal_maps" / "toyota_rav4_2019.yaml"),
              "--vehicle", "compact_suv", "--quiet"],
             cwd=env_path or REPO, env=env, check=True, timeout=300,
         )  # fmt: skip
-        outputs[label] = (out.read_bytes(), csv.read_bytes())
+        outputs[label] = (out.read_bytes(), csv_path.read_bytes())
     assert outputs["compiled"] == outputs["interpreted"]
     rows = outputs["compiled"][1].decode().splitlines()
     assert len(rows) > 1000 and "road_class" in rows[0]  # the vehicle core's CSV
-    assert any(",OK," in row for row in rows)  # the estimator got somewhere
+    # the estimator got somewhere: the class's confidence and the tyre force move (car_hil's
+    # firm brake on dry road uses too little friction to prove DRY, so theta itself is held)
+    table = list(csv.DictReader(io.StringIO(outputs["compiled"][1].decode())))
+    assert len({r["confidence"] for r in table}) > 50
+    assert len({r["tyre_force_n"] for r in table}) > 500
 
 
 def test_compiled_dataclasses_cross_process_boundaries(paper_log: Path, tmp_path: Path) -> None:
