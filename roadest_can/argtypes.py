@@ -95,6 +95,22 @@ def seed(text: str) -> int:
     return value
 
 
+#: characters; a channel name longer than this is not an interface name (Linux allows 15)
+MAX_CHANNEL_CHARS = 64
+
+
+def log_channel(text: str) -> str:
+    """A channel name for a candump log: printable, no blank, 1..64 characters (a blank would
+    split the log's line into other fields, and an empty name leaves none)."""
+    if not text:
+        raise argparse.ArgumentTypeError("must not be empty")
+    if len(text) > MAX_CHANNEL_CHARS:
+        raise argparse.ArgumentTypeError(f"longer than {MAX_CHANNEL_CHARS} characters")
+    if not text.isprintable() or any(c.isspace() for c in text):
+        raise argparse.ArgumentTypeError(f"must be printable, without blanks, got {text!r}")
+    return text
+
+
 def positive_int(text: str) -> int:
     """An integer >= 1."""
     try:

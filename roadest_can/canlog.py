@@ -219,7 +219,9 @@ class CandumpWriter:
     def __init__(self, path: str | Path, channel: str = "vcan0") -> None:
         self.path = Path(path)
         self.channel = channel
-        self._out = AtomicFile(self.path, encoding="ascii", buffering=1 << 20)
+        # UTF-8, as the reader reads: a channel name from a log may be any non-blank text
+        # (Linux allows non-ASCII interface names); every other character is ASCII
+        self._out = AtomicFile(self.path, encoding="utf-8", buffering=1 << 20)
         self._file = self._out.file
         self.count = 0
 

@@ -110,8 +110,17 @@ def main(argv: list[str] | None = None) -> int:
     if not args.verbose:  # a command's noisy loggers, quiet unless -v (e.g. replay's gate)
         for name, level in getattr(args, "log_levels", {}).items():
             logging.getLogger(name).setLevel(level)
-    if not getattr(args, "func", None):
-        parser.print_help()
+    if not getattr(args, "func", None):  # a usage error like any other: one line on stderr
+        names = sorted(
+            m.name.replace("_", "-")
+            for m in pkgutil.iter_modules(commands.__path__)
+            if not m.name.startswith("_")
+        )
+        print(
+            f"roadest-can: error: a command is required: one of {', '.join(names)} "
+            "(see roadest-can --help)",
+            file=sys.stderr,
+        )
         return 2
     prog = f"roadest-can {args.command}"
     try:

@@ -7,11 +7,14 @@ exist or cannot be written. :class:`AtomicFile` writes to a temporary file in th
 directory and renames it onto the target only when the writer finished (``commit``): an
 interrupted or failed run leaves the previous file, if any, as it was and no half file under
 the final name. A target that exists and is not a regular file (``/dev/null``, a FIFO) is
-written directly: renaming onto it would replace the device node.
+written directly: renaming onto it would replace the device node; a FIFO that no process reads
+is refused (opening it would wait for ever). ``-`` is the standard output.
 """
 
 from __future__ import annotations
 
+import errno
+import fcntl
 import os
 import stat
 import tempfile
@@ -23,6 +26,9 @@ from roadest_can.errors import UsageError
 
 #: (option or label, path); a path of None is an option not given
 Named = tuple[str, "str | os.PathLike[str] | None"]
+
+#: the output path that means the standard output
+STDOUT = "-"
 
 
 def _umask() -> int:
@@ -44,11 +50,21 @@ def _same_file(a: Path, b: Path) -> bool:
     try:
         return os.path.samefile(a, b)
     except OSError:  # one of them does not exist (yet): compare where they would be
-        return a.resolve() == b.resolve()
+        try:
+            return a.resolve() == b.resolve()
+        except (OSError, RuntimeError):  # a symlink loop (check_output names it)
+            return os.path.abspath(a) == os.path.abspath(b)
 
 
 def check_output(option: str, path: Path) -> None:
     """UsageError unless ``path`` can be written as the output of ``option``."""
+    if str(path) == STDOUT:
+        return
+    try:
+        os.stat(path)
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            raise UsageError(option, f"{path}: {exc.strerror} (a symlink loop)") from None
     if path.is_dir():
         raise UsageError(option, f"{path} is a directory; give a file name")
     if _is_special(path):
@@ -80,6 +96,12 @@ def check_outputs(outputs: Sequence[Named], inputs: Sequence[Named] = ()) -> Non
         if raw is None:
             continue
         path = Path(raw)
+        if str(path) == STDOUT:
+            if any(str(earlier) == STDOUT for _, earlier in seen):
+                other = next(o for o, earlier in seen if str(earlier) == STDOUT)
+                raise UsageError(option, f"- is also {other}: give two different outputs")
+            seen.append((option, path))
+            continue
         special = _is_special(path)
         for label, source in given_inputs:
             if source.exists() and _same_file(path, source):
@@ -87,10 +109,26 @@ def check_outputs(outputs: Sequence[Named], inputs: Sequence[Named] = ()) -> Non
                     option, f"{path} is the input {label} {source}: writing it would destroy it"
                 )
         for other, earlier in seen:
-            if not special and _same_file(path, earlier):
+            if not special and str(earlier) != STDOUT and _same_file(path, earlier):
                 raise UsageError(option, f"{path} is also {other}: give two different files")
         check_output(option, path)
         seen.append((option, path))
+
+
+def _open_special(path: Path) -> int:
+    """A descriptor of the device or FIFO ``path`` open for writing. A FIFO is opened without
+    waiting: with no process reading it, that fails (ENXIO) and is a UsageError naming it."""
+    fifo = stat.S_ISFIFO(path.stat().st_mode)
+    try:
+        fd = os.open(path, os.O_WRONLY | (os.O_NONBLOCK if fifo else 0))
+    except OSError as exc:
+        if fifo and exc.errno == errno.ENXIO:
+            problem = "a FIFO that no process reads (start its reader first)"
+            raise UsageError(str(path), problem) from None
+        raise
+    if fifo:  # from here on a write waits for the reader, as to any pipe
+        fcntl.fcntl(fd, fcntl.F_SETFL, fcntl.fcntl(fd, fcntl.F_GETFL) & ~os.O_NONBLOCK)
+    return fd
 
 
 class AtomicFile:
@@ -109,9 +147,10 @@ class AtomicFile:
     ) -> None:
         self.path = Path(path)
         self._tmp: Path | None = None
-        if _is_special(self.path):
-            self.file: IO[str] = self.path.open(
-                "w", encoding=encoding, newline=newline, buffering=buffering
+        if str(self.path) == STDOUT or _is_special(self.path):
+            fd = os.dup(1) if str(self.path) == STDOUT else _open_special(self.path)
+            self.file: IO[str] = os.fdopen(
+                fd, "w", encoding=encoding, newline=newline, buffering=buffering
             )
             return
         fd, name = tempfile.mkstemp(

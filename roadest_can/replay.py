@@ -159,7 +159,11 @@ def replay(
     if isinstance(first.channel, str) and first.channel:
         channel = first.channel
     out = CandumpWriter(out_path, channel)
-    csv_out = AtomicFile(csv_path, newline="") if csv_path is not None else None
+    try:
+        csv_out = AtomicFile(csv_path, newline="") if csv_path is not None else None
+    except BaseException:  # e.g. a FIFO that nobody reads: no partial --out either
+        out.discard()
+        raise
     try:
         report = _run(
             core,

@@ -64,14 +64,37 @@ def config_path(name: str) -> Path:
     return data_path(Path("configs") / name)
 
 
+def named_or_path(name_or_path: str | os.PathLike[str], folder: str, what: str) -> Path:
+    """A YAML file given as a path, or by name from ``configs/<folder>/``.
+
+    A path is what ends in ``.yaml``/``.yml`` or holds a directory separator; a bare word is a
+    name, unless ``configs/<folder>/`` has no such name and the word is a file or directory
+    here. A path that is missing or a directory is a ConfigError naming that path (not the
+    ``configs/<folder>/<name>.yaml`` it is not)."""
+    text = os.fspath(name_or_path)
+    path = Path(text)
+    named = data_root() / "configs" / folder / f"{path.name}.yaml"
+    as_path = path.suffix in (".yaml", ".yml") or os.sep in text
+    if as_path or (not named.exists() and (path.exists() or path.is_symlink())):
+        try:
+            path.stat()
+        except FileNotFoundError:
+            raise ConfigError(path, what, "file not found") from None
+        except OSError as exc:
+            raise ConfigError(path, what, exc.strerror or str(exc)) from None
+        if path.is_dir():
+            raise ConfigError(
+                path, what, f"is a directory: give a YAML file or a name in configs/{folder}/"
+            )
+        return path
+    if not named.exists():
+        raise ConfigError(named, "file", "not found")
+    return named
+
+
 def scenario_path(name_or_path: str | os.PathLike[str]) -> Path:
     """A scenario given as a path, or by name (``"paper"``) from ``configs/scenarios/``."""
-    path = Path(name_or_path)
-    if path.suffix in (".yaml", ".yml"):
-        if not path.exists():
-            raise ConfigError(path, "scenario", "file not found")
-        return path
-    return data_path(Path("configs") / "scenarios" / f"{path.stem}.yaml")
+    return named_or_path(name_or_path, "scenarios", "scenario")
 
 
 def dbc_path(name: str = "roadest.dbc") -> Path:

@@ -144,6 +144,16 @@ def require_signs(
                 raise ConfigError(source, name, f"must be {sign} 0, got {value!r}")
 
 
+def require_at_most(source: object, config: object, limits: dict[str, float]) -> None:
+    """A :class:`ConfigError` for the first field of ``config`` named in ``limits`` that is
+    above its limit: a figure beyond any vehicle is a typo (``1e300``, a unit slip) that the
+    sign checks let through and the estimator would turn into overflow or a confident nonsense."""
+    for name, limit in limits.items():
+        value = getattr(config, name)
+        if value is not None and value > limit:
+            raise ConfigError(source, name, f"must be at most {limit:g}, got {value!r}")
+
+
 def _is_positive(value: float) -> bool:
     return value > 0
 

@@ -43,7 +43,7 @@ from pathlib import Path
 from typing import Any
 
 from roadest_can.errors import ConfigError
-from roadest_can.physics.scenario import Shape
+from roadest_can.physics.scenario import MAX_DURATION_S, Shape
 from roadest_can.resources import scenario_path
 from roadest_can.typed_config import build, load_yaml
 
@@ -120,12 +120,30 @@ class RoadTheta(RoadProfile):
     def __post_init__(self) -> None:
         super().__post_init__()
         for i, value in enumerate(self.values()):
-            if not value > 0:
+            if not 0 < value <= MAX_THETA:
                 key = "start" if i == 0 else f"changes[{i - 1}].to"
-                raise ConfigError("scenario", key, f"theta must be > 0, got {value}")
+                raise ConfigError(
+                    "scenario", key, f"theta must be > 0 and at most {MAX_THETA:g}, got {value}"
+                )
 
 
 MAX_GRADE_PCT = 30.0  #: %, steeper is not a road
+MAX_THETA = 100.0  #: the road's theta at most (mu_max = mu_s / theta: a hundredth of mu_s)
+#: upper limits of a driver phase's figures: a car's top speed (v0_m_s's 70 m/s), 2 g
+PHASE_LIMITS = {
+    "speed_kmh": 252.0,
+    "accel_m_s2": 20.0,
+    "decel_m_s2": 20.0,
+    "sine_m_s2": 20.0,
+    "sine_hz": 50.0,
+}
+#: limits of the sensor figures (absolute values): km/h, m/s^2 and a fraction
+SENSOR_LIMITS = {
+    "wheel_speed_noise_kmh": 10.0,
+    "accel_noise_m_s2": 10.0,
+    "accel_bias_m_s2": 5.0,
+    "drive_force_error": 0.5,
+}
 
 
 @dataclass(frozen=True)
@@ -197,8 +215,15 @@ class Phase:
                 raise ConfigError("scenario", key, f"not used by a {self.action} phase")
             if value is not None and not value >= 0:
                 raise ConfigError("scenario", key, "must be >= 0")
+            if value is not None and value > PHASE_LIMITS[key]:
+                raise ConfigError(
+                    "scenario", key, f"must be at most {PHASE_LIMITS[key]:g}, got {value:g}"
+                )
         if self.sine_hz <= 0 or self.sine_m_s2 < 0:
             raise ConfigError("scenario", "sine_hz", "sine_hz must be > 0, sine_m_s2 >= 0")
+        for key in ("sine_m_s2", "sine_hz"):
+            if getattr(self, key) > PHASE_LIMITS[key]:
+                raise ConfigError("scenario", key, f"must be at most {PHASE_LIMITS[key]:g}")
 
 
 @dataclass(frozen=True)
@@ -215,6 +240,9 @@ class Sensors:
         for key in ("wheel_speed_noise_kmh", "accel_noise_m_s2"):
             if getattr(self, key) < 0:
                 raise ConfigError("scenario", key, "must be >= 0")
+        for key, limit in SENSOR_LIMITS.items():
+            if abs(getattr(self, key)) > limit:
+                raise ConfigError("scenario", key, f"must be within +-{limit:g}")
         if self.radius_error is not None:
             if len(self.radius_error) != 4:
                 raise ConfigError("scenario", "radius_error", "needs 4 values (FL, FR, RL, RR)")
@@ -382,6 +410,8 @@ class CarScenario:
             raise ConfigError(self.source, "kind", "must be car")
         if not self.duration_s > 0:
             raise ConfigError(self.source, "duration_s", "must be > 0")
+        if self.duration_s > MAX_DURATION_S:  # 1e9 would simulate for days, and fill the disk
+            raise ConfigError(self.source, "duration_s", f"must be at most {MAX_DURATION_S:g} s")
         if self.seed < 0:
             raise ConfigError(self.source, "seed", "must be >= 0")
         if not 0 <= self.v0_m_s < 70:

@@ -19,6 +19,7 @@ import can
 from roadest_can.argtypes import (
     fraction,
     frame_rate,
+    log_channel,
     nonneg_float,
     positive_float,
     seed,
@@ -62,7 +63,9 @@ def add_subparser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser
     parser.add_argument(
         "--start-time", type=timestamp_s, default=0.0, help="first timestamp of --log"
     )
-    parser.add_argument("--channel", default=None, help="channel name written into --log")
+    parser.add_argument(
+        "--channel", type=log_channel, default=None, help="channel name written into --log"
+    )
     parser.add_argument(
         "--max-late",
         type=nonneg_float,
@@ -92,6 +95,10 @@ def _split_bus(spec: str) -> tuple[str, str]:
     interface, sep, channel = spec.partition(":")
     if not sep or not interface or not channel:
         raise ConfigError("--bus", spec, "expected INTERFACE:CHANNEL, e.g. socketcan:vcan0")
+    try:
+        log_channel(channel)  # also the channel written into --log when --channel is not given
+    except argparse.ArgumentTypeError as exc:
+        raise ConfigError("--bus", spec, f"channel {exc}") from None
     return interface, channel
 
 

@@ -90,6 +90,9 @@ def run(args: argparse.Namespace) -> int:
     from roadest_can.fleet.task import LogJob
 
     config = config_from_args(args)
+    from roadest_can.gateway.assembly import build_core
+
+    build_core(config)  # a bad profile or map: one error now, not one failed row per log
     out_dir: Path = args.out.resolve()
     sources = find_logs(args.logs, exclude=out_dir)  # bad arguments fail before Dask starts
     from roadest_can.fleet.engine import ClusterSpec, dashboard_link, open_client, run_jobs

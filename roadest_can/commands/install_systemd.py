@@ -11,6 +11,7 @@ from pathlib import Path
 
 from roadest_can import resources
 from roadest_can.errors import ConfigError
+from roadest_can.gateway.config import load_gateway_config
 from roadest_can.systemd.install import (
     GATEWAY_UNIT,
     UNIT_INTERFACE,
@@ -66,6 +67,8 @@ def run(args: argparse.Namespace) -> int:
     config_source = args.config or _default_config(required=not args.uninstall)
     if not args.uninstall and not config_source.is_file():
         raise ConfigError(config_source, "--config", "not a file")
+    if not args.uninstall:  # a config the gateway cannot read must not be installed as its own
+        load_gateway_config(config_source)
     plan = InstallPlan(
         root=args.root,
         executable=args.executable or default_executable(),

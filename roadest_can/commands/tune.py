@@ -95,7 +95,8 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError("command line", "--R", "noise variances must be > 0")
     seeds = list(range(args.first_seed, args.first_seed + args.seeds))
     out = args.out or data_root() / "configs" / "ki_table.yaml"
-    check_outputs([("--out", out), ("--plot", args.plot)])  # before minutes of tuning, not after
+    # before minutes of tuning, not after; the scenario must not be the table it writes
+    check_outputs([("--out", out), ("--plot", args.plot)], [("--scenario", scenario.source)])
     command = _command_line(args)
     gains = PiEkfGains(K_I=1.0, sensitivity=Sensitivity(args.sensitivity))
     base = EstimatorConfig(kind=EstimatorKind.PI_EKF, pi_ekf=gains)

@@ -12,13 +12,15 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import json
+import os
+import stat
 from pathlib import Path
 from typing import Any
 
 import yaml
 
 from roadest_can import __version__
-from roadest_can.errors import RoadestError
+from roadest_can.errors import InputFileError, RoadestError
 from roadest_can.estimators.config import EstimatorConfig
 from roadest_can.gateway.config import GatewayConfig
 from roadest_can.resources import config_path
@@ -29,9 +31,13 @@ CHUNK_BYTES = 1 << 20
 
 
 def file_digest(path: str | Path) -> str:
-    """sha256 of a file's bytes, hex."""
+    """sha256 of a regular file's bytes, hex; anything else (a device, a FIFO: read without
+    end, or never) is an :class:`InputFileError` naming it."""
     digest = hashlib.sha256()
-    with Path(path).open("rb") as file:
+    fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
+    with os.fdopen(fd, "rb") as file:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            raise InputFileError(path, "not a regular file")
         while chunk := file.read(CHUNK_BYTES):
             digest.update(chunk)
     return digest.hexdigest()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import glob
+import os
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -46,14 +47,19 @@ def find_logs(specs: Sequence[str], exclude: Path | None = None) -> list[LogSour
     skip = exclude.resolve() if exclude is not None else None
 
     def add(path: Path, vehicle: str = "") -> None:
-        path = path.resolve()
+        try:  # a regular file by its real path (two names of one log are one log) ...
+            path = path.resolve() if path.is_file() else path.parent.resolve() / path.name
+        except (OSError, RuntimeError):  # ... anything else by its name: its row says why
+            path = Path(os.path.abspath(path))
         if skip is None or not path.is_relative_to(skip):
             found.setdefault(path, LogSource(path, vehicle))
 
     for spec in specs:
         path = Path(spec)
         if path.is_dir():
-            logs = sorted(p for p in path.rglob("*") if p.is_file() and is_log_name(p))
+            # every entry with a log's name but a directory: a symlink loop, a device or a FIFO
+            # named .log is a failed row that names it, not a log silently left out
+            logs = sorted(p for p in path.rglob("*") if is_log_name(p) and not p.is_dir())
             if not logs:
                 raise ConfigError(spec, "logs", "directory holds no log (.log, .asc, .blf ...)")
             for log_path in logs:

@@ -10,8 +10,30 @@ from typing import Any
 
 from roadest_can.errors import ConfigError
 from roadest_can.resources import config_path
-from roadest_can.typed_config import require_signs
+from roadest_can.typed_config import require_at_most, require_signs
 from roadest_can.yamlfile import load_yaml
+
+#: upper limits of the LuGre tyre figures (per unit normal load), far beyond any tyre: the paper's
+#: sigma0 is 40 1/m, a passenger tyre's some hundreds; mu above 5 is no road; a contact patch of
+#: metres no tyre. Above them the model overflows or fits anything (issue 13's hostile profiles).
+TYRE_LIMITS: dict[str, float] = {
+    "sigma0": 1.0e5,  # 1/m
+    "sigma1": 1.0e3,  # s/m
+    "sigma2": 10.0,  # s/m
+    "mu_c": 5.0,
+    "mu_s": 5.0,
+    "v_s": 1.0e3,  # m/s
+    "L": 2.0,  # m
+    "kappa": 10.0,
+    "sigma_omega": 1.0e3,  # N m s/rad
+}
+#: upper limits of one wheel's figures (radius, quarter mass, inertia, normal load)
+WHEEL_LIMITS: dict[str, float] = {
+    "r": 2.0,  # m: the largest mining-truck tyres
+    "m": 25_000.0,  # kg: a quarter of a 100 t vehicle
+    "J": 1.0e3,  # kg m^2
+    "Fn": 1.0e6,  # N
+}
 
 
 @dataclass(frozen=True)
@@ -54,6 +76,7 @@ class VehicleParams:
         )
         if self.mu_s < self.mu_c:
             raise ConfigError("vehicle params", "mu_s", "must be >= mu_c")
+        require_at_most("vehicle params", self, {**TYRE_LIMITS, **WHEEL_LIMITS})
 
     def mu_max(self, theta: float) -> float:
         """Peak friction coefficient implied by theta (LuGre's steady state peaks at mu_s/theta)."""

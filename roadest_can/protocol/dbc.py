@@ -5,6 +5,7 @@ from __future__ import annotations
 import functools
 import os
 import re
+import stat
 from pathlib import Path
 
 import cantools
@@ -14,6 +15,8 @@ from cantools.database.errors import Error as CantoolsError
 from roadest_can.errors import ConfigError
 from roadest_can.resources import dbc_path
 
+#: bytes; the largest DBC read (opendbc's largest is about 1 MiB): beyond, not a DBC
+MAX_DBC_BYTES = 64 * 1024 * 1024
 _LINE = re.compile(r"line (\d+)")
 _NAMED = re.compile(r"\b(message|signals?)\s+'?\"?(\w+)(?:'?\"?\s+and\s+'?\"?(\w+))?")
 _WRAPPED = re.compile(r'^\w+: "(.*)"$', re.DOTALL)
@@ -37,8 +40,18 @@ def load_dbc(path: str | os.PathLike[str], strict: bool = True) -> Database:
     Raises :class:`ConfigError` naming the file, the item (line, message or signal) and the problem.
     """
     path = Path(path)
-    if not path.is_file():
-        raise ConfigError(path, "file", "not found")
+    try:
+        mode = path.stat().st_mode
+    except FileNotFoundError:
+        raise ConfigError(path, "file", "not found") from None
+    except OSError as exc:  # a symlink loop, a path too long ...
+        raise ConfigError(path, "file", exc.strerror or str(exc)) from None
+    if stat.S_ISDIR(mode):
+        raise ConfigError(path, "file", "is a directory, not a DBC file")
+    if not stat.S_ISREG(mode):  # /dev/zero would be read without end
+        raise ConfigError(path, "file", "not a regular file")
+    if path.stat().st_size > MAX_DBC_BYTES:
+        raise ConfigError(path, "file", f"larger than {MAX_DBC_BYTES // (1024 * 1024)} MiB")
     try:
         db = cantools.database.load_file(path, database_format="dbc", strict=strict)
     except (CantoolsError, ValueError, KeyError, IndexError, UnicodeDecodeError) as exc:

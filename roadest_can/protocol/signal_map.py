@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -44,6 +45,11 @@ from roadest_can.yamlfile import load_yaml
 
 #: wheel-speed units and their factor to rad/s (``None``: divide by the wheel radius)
 OMEGA_UNITS = ("km/h", "m/s", "rpm", "rad/s")
+#: s, the range of a message period a map may give (``period_s``)
+MIN_PERIOD_S, MAX_PERIOD_S = 1e-4, 60.0
+#: the largest calibration gain and overall gear ratio a map may give (beyond: a typo)
+MAX_GAIN = 1e6
+MAX_GEAR_RATIO = 1000.0
 #: torque units and their factor to N m
 TORQUE_UNITS = {"N m": 1.0, "Nm": 1.0, "kN m": 1000.0}
 
@@ -127,6 +133,23 @@ class _Reader:
             raise self.fail(
                 key, f"expected a finite {'positive ' if positive else ''}number, got {value!r}"
             )
+        return number
+
+    def period(self, value: Any, key: str) -> float:
+        """A message period: within 0.1 ms .. 60 s (a CAN frame every 1e-300 s or once in
+        1e300 s would make its timeout never, or always, trip)."""
+        period = self.number(value, key)
+        if not MIN_PERIOD_S <= period <= MAX_PERIOD_S:
+            raise self.fail(
+                key, f"must be within {MIN_PERIOD_S:g}..{MAX_PERIOD_S:g} s, got {value!r}"
+            )
+        return period
+
+    def at_most(self, value: Any, key: str, limit: float) -> float:
+        """A finite positive number, at most ``limit``."""
+        number = self.number(value, key)
+        if number > limit:
+            raise self.fail(key, f"must be at most {limit:g}, got {value!r}")
         return number
 
     def integer(self, value: Any, key: str, low: int, high: int) -> int:
@@ -247,7 +270,7 @@ def _input(
         factor_to_si=factor,
         counter=_counter(read, spec.get("counter"), f"{key}.counter", message, dbc),
         checksum=_checksum(read, spec.get("checksum"), f"{key}.checksum", message, dbc),
-        period_s=None if period is None else read.number(period, f"{key}.period_s"),
+        period_s=None if period is None else read.period(period, f"{key}.period_s"),
     )
 
 
@@ -434,7 +457,7 @@ def _vehicle_input(
         if ("gear_ratio" in spec) == ("gear_signal" in spec):
             raise read.fail(f"{key}.gear_ratio", "give either gear_ratio or gear_signal")
         if "gear_ratio" in spec:
-            gear_ratio = read.number(spec["gear_ratio"], f"{key}.gear_ratio")
+            gear_ratio = read.at_most(spec["gear_ratio"], f"{key}.gear_ratio", MAX_GEAR_RATIO)
         else:
             gear_signal = read.string(spec["gear_signal"], f"{key}.gear_signal")
             _signal_names(read, message, [gear_signal], f"{key}.gear_signal", dbc)
@@ -449,16 +472,15 @@ def _vehicle_input(
                 )
             pairs = []
             for gear, ratio in ratios.items():
-                try:
-                    gear_value = int(gear)
-                except (TypeError, ValueError):
-                    raise read.fail(
-                        f"{key}.gear_ratios.{gear}", "gear values are integers"
-                    ) from None
-                pairs.append((gear_value, read.number(ratio, f"{key}.gear_ratios.{gear}")))
+                # an integer, or its digits (a key 1.5 must not become gear 1)
+                integral = isinstance(gear, int) and not isinstance(gear, bool)
+                if not (integral or (isinstance(gear, str) and re.fullmatch(r"-?\d+", gear))):
+                    raise read.fail(f"{key}.gear_ratios.{gear}", "gear values are integers")
+                ratio_key = f"{key}.gear_ratios.{gear}"
+                pairs.append((int(gear), read.at_most(ratio, ratio_key, MAX_GEAR_RATIO)))
             gear_ratios = tuple(sorted(pairs))
     if kind is InputKind.BRAKE_PRESSURE:
-        factor *= read.number(spec.get("gain", 1.0), f"{key}.gain")
+        factor *= read.at_most(spec.get("gain", 1.0), f"{key}.gain", MAX_GAIN)
     period = spec.get("period_s")
     return VehicleInput(
         kind=kind,
@@ -475,7 +497,7 @@ def _vehicle_input(
         gear_ratios=gear_ratios,
         counter=_counter(read, spec.get("counter"), f"{key}.counter", message, dbc),
         checksum=_checksum(read, spec.get("checksum"), f"{key}.checksum", message, dbc),
-        period_s=None if period is None else read.number(period, f"{key}.period_s"),
+        period_s=None if period is None else read.period(period, f"{key}.period_s"),
     )
 
 

@@ -15,7 +15,9 @@ from __future__ import annotations
 import enum
 import errno
 import json
+import math
 import os
+import stat
 import tempfile
 from collections.abc import Mapping
 from dataclasses import dataclass, fields
@@ -95,28 +97,55 @@ def write_status(path: Path, status: ServiceStatus) -> None:
 
 
 def read_status(path: Path) -> ServiceStatus:
-    """Parse a status file; :class:`InvalidInputError` names the file and what is wrong."""
+    """Parse a status file; :class:`InvalidInputError` names the file and what is wrong.
+
+    Only a regular file is read (a FIFO would wait for a writer for ever, a directory is not
+    one); the times must be finite numbers and the pid an integer (a NaN time would compare as
+    neither old nor from the future, and so pass for fresh)."""
     try:
-        with path.open("rb") as handle:  # at most what a status file can be: not /dev/zero
-            record = json.loads(handle.read(MAX_STATUS_BYTES).decode("utf-8"))
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)  # a FIFO must not block the check
     except FileNotFoundError:
         raise InvalidInputError(f"{path}: no status file (is the gateway running?)") from None
-    except (OSError, ValueError) as exc:
-        raise InvalidInputError(f"{path}: unreadable status file: {exc}") from None
+    except OSError as exc:
+        raise InvalidInputError(f"{path}: unreadable status file: {exc.strerror}") from None
+    mode = os.fstat(fd).st_mode
+    if not stat.S_ISREG(mode):
+        os.close(fd)
+        what = "a directory" if stat.S_ISDIR(mode) else "not a regular file"
+        raise InvalidInputError(f"{path}: status file is {what}")
+    with os.fdopen(fd, "rb") as handle:
+        try:  # at most what a status file can be
+            record = json.loads(handle.read(MAX_STATUS_BYTES).decode("utf-8"))
+        except (OSError, ValueError) as exc:
+            raise InvalidInputError(f"{path}: unreadable status file: {exc}") from None
     if not isinstance(record, dict):
         raise InvalidInputError(f"{path}: status file is not a JSON object")
     try:
         return ServiceStatus(
             state=ServiceState(record["state"]),
-            updated_monotonic_s=float(record["updated_monotonic_s"]),
-            updated_wall_s=float(record["updated_wall_s"]),
-            pid=int(record["pid"]),
+            updated_monotonic_s=_finite(record["updated_monotonic_s"], "updated_monotonic_s"),
+            updated_wall_s=_finite(record["updated_wall_s"], "updated_wall_s"),
+            pid=_pid(record["pid"]),
             detail=str(record.get("detail", "")),
         )
     except KeyError as exc:
         raise InvalidInputError(f"{path}: status file lacks {exc.args[0]!r}") from None
     except (TypeError, ValueError) as exc:
         raise InvalidInputError(f"{path}: bad value in status file: {exc}") from None
+
+
+def _finite(value: object, key: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise TypeError(f"{key} must be a number, got {value!r}")
+    if not math.isfinite(value):
+        raise ValueError(f"{key} must be finite, got {value!r}")
+    return float(value)
+
+
+def _pid(value: object) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+        raise TypeError(f"pid must be an integer >= 0, got {value!r}")
+    return value
 
 
 def assess(status: ServiceStatus, now_monotonic_s: float, max_age_s: float) -> tuple[bool, str]:

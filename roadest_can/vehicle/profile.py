@@ -19,9 +19,9 @@ from pathlib import Path
 from typing import Any
 
 from roadest_can.errors import ConfigError
-from roadest_can.physics.params import VehicleParams
-from roadest_can.resources import data_path
-from roadest_can.typed_config import build, load_yaml, require_signs
+from roadest_can.physics.params import TYRE_LIMITS, WHEEL_LIMITS, VehicleParams
+from roadest_can.resources import named_or_path
+from roadest_can.typed_config import build, load_yaml, require_at_most, require_signs
 
 GRAVITY_M_S2 = 9.81  #: m/s^2, standard gravity (the value the one-wheel model's configs assume)
 
@@ -85,6 +85,7 @@ class TyreParams:
         )
         if self.mu_s < self.mu_c:
             raise ConfigError("tyre", "mu_s", "must be >= mu_c")
+        require_at_most("tyre", self, TYRE_LIMITS)
 
     @property
     def slip_stiffness(self) -> float:
@@ -93,6 +94,22 @@ class TyreParams:
 
 
 _FRONT_WHEELS = frozenset((Wheel.FL, Wheel.FR))
+
+#: upper limits of a profile's figures, far beyond any road vehicle (a 100 t truck, a 5 m high
+#: centre of gravity): above them a profile is a typo, and the estimator's arithmetic overflows
+#: or fits nonsense with status OK (scripts/hostile_inputs.py)
+PROFILE_LIMITS: dict[str, float] = {
+    "mass_kg": 100_000.0,
+    "wheel_inertia_kg_m2": WHEEL_LIMITS["J"],
+    "cg_height_m": 5.0,
+    "wheelbase_m": 20.0,
+    "drag_area_m2": 50.0,
+    "air_density_kg_m3": 5.0,
+    "normal_load_n": WHEEL_LIMITS["Fn"],
+}
+MIN_WHEELBASE_M = 0.1  #: m, below this no axle is behind another
+#: theta_range must lie within this: mu_max = mu_s / theta from 20 x mu_s down to mu_s / 100
+THETA_LIMITS = (0.05, 100.0)
 
 
 @dataclass(frozen=True)
@@ -109,6 +126,12 @@ class WheelRadii:
             value = getattr(self, name)
             if not (isinstance(value, float) and math.isfinite(value) and value > 0):
                 raise ConfigError("wheel_radius_m", name, f"must be a number > 0, got {value!r}")
+            if value > WHEEL_LIMITS["r"]:
+                raise ConfigError(
+                    "wheel_radius_m",
+                    name,
+                    f"must be at most {WHEEL_LIMITS['r']:g} m, got {value!r}",
+                )
 
 
 @dataclass(frozen=True)
@@ -147,10 +170,23 @@ class VehicleProfile:
         )
         if not 0.0 < self.front_load_share < 1.0:
             raise ConfigError("profile", "front_load_share", "must be in (0, 1)")
+        require_at_most("profile", self, PROFILE_LIMITS)
+        if self.wheelbase_m < MIN_WHEELBASE_M:
+            raise ConfigError(
+                "profile", "wheelbase_m", f"must be at least {MIN_WHEELBASE_M:g} m, got "
+                f"{self.wheelbase_m!r}"
+            )  # fmt: skip
         if self.rolling_resistance > 0.1:
             raise ConfigError("profile", "rolling_resistance", "must be <= 0.1 (a coefficient)")
         if len(self.theta_range) != 2 or not 0 < self.theta_range[0] < self.theta_range[1]:
             raise ConfigError("profile", "theta_range", "must be [lo, hi] with 0 < lo < hi")
+        if not (THETA_LIMITS[0] <= self.theta_range[0] and self.theta_range[1] <= THETA_LIMITS[1]):
+            raise ConfigError(
+                "profile",
+                "theta_range",
+                f"must lie within [{THETA_LIMITS[0]:g}, {THETA_LIMITS[1]:g}] (mu_max = mu_s / "
+                f"theta), got {list(self.theta_range)}",
+            )
         if self.normal_load_n is not None and not self.normal_load_n > 0:
             raise ConfigError("profile", "normal_load_n", "must be > 0 or null")
         # the static loads, asked for per wheel and frame by the estimator: computed once
@@ -315,12 +351,7 @@ def _make(scalars: _ScalarFields, values: dict[str, Any], source: object) -> Veh
 
 def vehicle_profile_path(name_or_path: str | Path) -> Path:
     """A profile given as a path, or by name (``"compact_suv"``) from ``configs/vehicles/``."""
-    path = Path(name_or_path)
-    if path.suffix in (".yaml", ".yml"):
-        if not path.exists():
-            raise ConfigError(path, "vehicle profile", "file not found")
-        return path
-    return data_path(Path("configs") / "vehicles" / f"{path.name}.yaml")
+    return named_or_path(name_or_path, "vehicles", "vehicle profile")
 
 
 def load_vehicle_profile(path: str | Path) -> VehicleProfile:
