@@ -161,7 +161,8 @@ def test_devices_as_state_and_status_files_are_not_read_to_their_end(tmp_path: P
                       "0.3"], tmp_path, env=env)  # fmt: skip
     assert result.returncode == 0, result.stderr
     health = run_cli(["health", "--status-file", "/dev/zero"], tmp_path)
-    assert health.returncode == 1 and health.stdout.startswith("unhealthy: /dev/zero: unreadable")
+    assert health.returncode == 1
+    assert health.stdout.startswith("unhealthy: /dev/zero: status file is not a regular file")
 
 
 def test_state_and_status_files_never_replace_a_device(tmp_path: Path) -> None:
