@@ -1,6 +1,7 @@
 """The vehicle-level estimator (``kind: vehicle_ekf``): theta from a production car's own bus.
 
-Plain Python and numpy (not compiled). Three parts, each small enough to check by hand
+Plain Python and numpy, compiled with mypyc for the car replay's speed (``buildinfo.py``).
+Three parts, each small enough to check by hand
 (``docs/estimators.md``, "Vehicle mode", gives the equations and what is observable when):
 
 1. **Speed filter** (EKF, state ``(v, b)``): ``v' = a_x - b`` with the accelerometer ``a_x`` as
