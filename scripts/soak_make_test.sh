@@ -10,6 +10,11 @@ set -u
 runs=${1:-5}
 workdir=${2:-/tmp/roadest-soak}
 repo=$(git -C "$(dirname "$0")" rev-parse --show-toplevel)
+# WORKDIR is removed first: only when it is a previous soak's (it holds summary.txt) or empty
+if [ -e "$workdir" ] && [ ! -f "$workdir/summary.txt" ] && [ -n "$(ls -A "$workdir")" ]; then
+  echo "error: $workdir: not empty and not a previous soak's directory (no summary.txt); not removed" >&2
+  exit 2
+fi
 rm -rf "$workdir" && mkdir -p "$workdir"
 git clone -q "$repo" "$workdir/clone" || exit 2
 summary="$workdir/summary.txt"
