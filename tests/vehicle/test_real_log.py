@@ -71,6 +71,7 @@ def test_second_recording_of_a_parked_car(tmp_path: Path) -> None:
     settled = [r for r in rows if float(r["t_s"]) - t0 > 0.1]
     assert {r["status"] for r in settled} == {"LOW_EXCITATION"}
     assert all(r["status"] != "OK" for r in rows)
-    # the accelerometer's bias must not integrate into a speed: 0.01 m/s is 0.036 km/h, below
-    # the wheel speed's 0.01 km/h step times the four wheels' spread at rest
+    # the accelerometer's bias must not integrate into a speed: one ACCEL_X step (0.0359 m/s^2)
+    # integrated over the 29 s would be about 1 m/s; 0.01 m/s is under four steps of the wheel
+    # speeds' 0.01 km/h (0.0028 m/s), which read 0 throughout
     assert max(abs(float(r["v_est_m_s"])) for r in rows) < 0.01
